@@ -86,6 +86,11 @@ class FrameDecoder:
         self._pos += len(data) - i
         return out
 
+    @property
+    def pending_bytes(self) -> int:
+        """Bytes received since the last delimiter (an unfinished frame)."""
+        return len(self._buf)
+
     def _append(self, part) -> None:
         if self._overflow:
             return

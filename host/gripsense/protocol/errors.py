@@ -1,0 +1,32 @@
+"""Typed errors of the serial link to the gripper firmware; each says what happened and what to do."""
+
+from gripsense.errors import HardwareError
+
+
+class LinkError(HardwareError):
+    """Anything that went wrong talking to the gripper firmware."""
+
+
+class PortError(LinkError):
+    """The serial port is missing, busy, not permitted, or went away."""
+
+
+class LinkTimeout(LinkError):
+    """The firmware did not answer in time, after every retransmission."""
+
+
+class ProtocolError(LinkError):
+    """The firmware answered with something the protocol does not allow here."""
+
+
+class VersionMismatch(LinkError):
+    """Host and firmware were built from different protocol definitions."""
+
+
+class NakError(LinkError):
+    """The firmware refused a request; `status` (a Status) and `detail` say why."""
+
+    def __init__(self, request: str, status, detail: int, hint: str = ""):
+        self.request, self.status, self.detail = request, status, detail
+        name = getattr(status, "name", str(status)).lower()
+        super().__init__(f"gripper firmware refused {request}: {name} (detail {detail})" + (f"; {hint}" if hint else ""))

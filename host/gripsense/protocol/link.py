@@ -1,0 +1,388 @@
+"""The host's serial link to the gripper firmware: handshake, requests with retransmission, telemetry.
+
+One request is outstanding at a time (stop-and-wait): it carries a fresh sequence number, waits for
+the reply with that seq, and is retransmitted with the RETRANSMIT flag up to `retries` times; the
+firmware answers a retransmission from its reply cache, so a request is never executed twice.
+Unsolicited frames (telemetry, events, logs) are read by a background thread and delivered to the
+`messages` queue and to subscribers without blocking requests. Rules: protocol/README.md.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import serial
+
+from gripsense.errors import ConfigError, InputError
+from gripsense.protocol import generated as g
+from gripsense.protocol.codec import CodecError, Message, spec_for
+from gripsense.protocol.errors import (LinkError, LinkTimeout, NakError, PortError, ProtocolError,
+                                       VersionMismatch)
+from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
+
+FLASH_HINT = "flash matching firmware with `pio run -t upload` from this gripsense checkout (firmware/README.md)"
+
+
+@dataclass
+class LinkStats:
+    """Host-side counters: the receiver's frame counters plus what the link itself saw."""
+
+    frames_ok: int = 0
+    bad_crc: int = 0
+    bad_cobs: int = 0
+    oversize: int = 0
+    truncated: int = 0
+    unknown_id: int = 0
+    bad_length: int = 0
+    requests: int = 0
+    retransmitted: int = 0
+    timeouts: int = 0
+    naks: int = 0
+    duplicate_replies: int = 0   # replies to no outstanding request (late or repeated)
+    echoed_requests: int = 0     # host->firmware frames received (a loopback, or a crossed wire)
+    frames_lost: int = 0         # gaps in the firmware's unsolicited sequence numbers
+    events_lost: int = 0         # gaps in event_index
+    queue_dropped: int = 0       # unsolicited messages dropped because nobody drained `messages`
+    callback_errors: int = 0     # subscriber callbacks that raised
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def open_port(port: str, baudrate: int = g.DEFAULT_BAUD, read_timeout_s: float = 0.02) -> serial.SerialBase:
+    """Open a device path or a pyserial URL (loop://, socket://, emu://, ...) with a clear error."""
+    try:
+        if "://" in port:
+            if port.startswith("emu://") and "gripsense.emulator" not in serial.protocol_handler_packages:
+                serial.protocol_handler_packages.append("gripsense.emulator")
+            return serial.serial_for_url(port, baudrate=baudrate, timeout=read_timeout_s)
+        if not os.path.exists(port):
+            from serial.tools import list_ports
+            present = ", ".join(p.device for p in list_ports.comports()) or "none"
+            raise PortError(f"serial port {port} does not exist: plug in the gripper board or pass the right "
+                            f"--port (ports present: {present})")
+        return serial.Serial(port, baudrate=baudrate, timeout=read_timeout_s, exclusive=True)
+    except PortError:
+        raise
+    except (serial.SerialException, ValueError, OSError) as exc:
+        text = str(exc)
+        if "busy" in text.lower() or "lock" in text.lower():
+            hint = "another program holds it: close it (serial monitor, another gripsense) and retry"
+        elif "ermission" in text:
+            hint = "add your user to the dialout group (`sudo usermod -aG dialout $USER`, then log in again)"
+        else:
+            hint = "check the path or URL"
+        raise PortError(f"cannot open serial port {port}: {text}; {hint}") from None
+
+
+class GripperLink:
+    """A session with the gripper firmware over an open pyserial port."""
+
+    def __init__(self, port: serial.SerialBase, *, timeout_s: float = 0.25, retries: int = 3,
+                 queue_size: int = 20000, name: str | None = None):
+        self.port = port
+        self.name = name or getattr(port, "name", None) or getattr(port, "port", "serial port")
+        self.timeout_s = timeout_s
+        self.retries = retries
+        self.identity: dict | None = None
+        self.messages: queue.Queue[Message] = queue.Queue(queue_size)
+        self._decoder = FrameDecoder()
+        self._stats = LinkStats()
+        self._subscribers: list[Callable[[Message], None]] = []
+        self._request_lock = threading.Lock()
+        self._write_lock = threading.Lock()
+        self._pending_lock = threading.Lock()
+        self._pending_seq: int | None = None
+        self._pending_reply: Message | None = None
+        self._reply_ready = threading.Event()
+        self._seq = 0
+        self._last_unsolicited_seq: int | None = None
+        self._last_event_index: int | None = None
+        self._failure: LinkError | None = None
+        self._closed = threading.Event()
+        self._heartbeat: threading.Thread | None = None
+        self._reader = threading.Thread(target=self._read_loop, name=f"gripsense-link-{self.name}", daemon=True)
+        self._reader.start()
+
+    # ------------------------------------------------------------------ life cycle
+    @classmethod
+    def open(cls, port: str, baudrate: int = g.DEFAULT_BAUD, *, handshake: bool = True,
+             handshake_timeout_s: float = 5.0, heartbeat_s: float | None = None, **kwargs) -> "GripperLink":
+        """Open `port` (path or URL) and, by default, handshake; raises PortError, LinkTimeout, VersionMismatch."""
+        link = cls(open_port(port, baudrate), name=port, **kwargs)
+        try:
+            if handshake:
+                link.handshake(handshake_timeout_s)
+            if heartbeat_s:
+                link.start_heartbeat(heartbeat_s)
+        except BaseException:
+            link.close()
+            raise
+        return link
+
+    def __enter__(self) -> "GripperLink":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop the threads and close the port; safe to call twice."""
+        if self._closed.is_set():
+            return
+        self._closed.set()
+        self._reply_ready.set()
+        for t in (self._heartbeat, self._reader):
+            if t is not None and t is not threading.current_thread():
+                t.join(timeout=1.0)
+        try:
+            self.port.close()
+        except (serial.SerialException, OSError):
+            pass
+
+    def handshake(self, timeout_s: float = 5.0) -> dict:
+        """Identify the firmware, tolerating the board's reset on open; checks the schema hash.
+
+        Opening the port toggles DTR and resets an Arduino, whose bootloader then swallows bytes for
+        1-3 s. So identify_request is repeated every `timeout_s`/retry period until an answer comes or
+        the handshake time runs out; no fixed sleep.
+        """
+        self._write(b"\x00")  # end any partial frame in the firmware's receiver
+        deadline = time.monotonic() + timeout_s
+        reply = None
+        while reply is None:
+            try:
+                reply = self._transact("identify_request", {"schema_hash": g.SCHEMA_HASH}, retries=0)
+            except LinkTimeout:
+                if time.monotonic() >= deadline:
+                    raise LinkTimeout(f"no answer to identify from {self.name} within {timeout_s:g} s: check that "
+                                      f"the board is powered and runs gripsense firmware ({FLASH_HINT})") from None
+        if reply.name != "identify_response":
+            raise ProtocolError(f"{self.name} answered identify with {reply.name}; {FLASH_HINT}")
+        ident = reply.fields
+        if ident["schema_hash"] != g.SCHEMA_HASH or ident["protocol_major"] != g.PROTOCOL_MAJOR:
+            board = getattr(ident["board"], "name", str(ident["board"])).lower()
+            raise VersionMismatch(
+                f"gripper firmware on {self.name} speaks protocol {ident['protocol_major']}.{ident['protocol_minor']} "
+                f"(schema {ident['schema_hash']:08x}, firmware {ident['firmware_major']}.{ident['firmware_minor']}."
+                f"{ident['firmware_patch']} on {board}) but this host speaks {g.PROTOCOL_MAJOR}.{g.PROTOCOL_MINOR} "
+                f"(schema {g.SCHEMA_HASH:08x}); {FLASH_HINT}")
+        self.identity = ident
+        return ident
+
+    def start_heartbeat(self, interval_s: float = 0.5) -> None:
+        """Send heartbeats in the background so the firmware never reports host_lost while we are alive."""
+        def beat():
+            while not self._closed.wait(interval_s):
+                try:
+                    self.heartbeat()
+                except LinkError:
+                    if self._closed.is_set() or self._failure:
+                        return
+        self._heartbeat = threading.Thread(target=beat, name=f"gripsense-heartbeat-{self.name}", daemon=True)
+        self._heartbeat.start()
+
+    # ------------------------------------------------------------------ requests
+    def request(self, name: str, **fields) -> Message:
+        """Send a request and return its reply; raises LinkTimeout, NakError, ProtocolError, PortError."""
+        spec = spec_for(name)
+        if not spec.is_request:
+            raise CodecError(f"{name} is sent by the firmware, not the host")
+        reply = self._transact(name, fields, retries=self.retries)
+        if reply.name == "nak":
+            self._stats.naks += 1
+            hint = FLASH_HINT if reply["status"] == g.Status.VERSION_MISMATCH else ""
+            raise NakError(name, reply["status"], reply["detail"], hint)
+        if reply.name != spec.reply:
+            raise ProtocolError(f"firmware answered {name} with {reply.name}, expected {spec.reply}")
+        return reply
+
+    def _transact(self, name: str, fields: dict, retries: int) -> Message:
+        with self._request_lock:
+            self._check_alive()
+            self._seq = (self._seq + 1) & 0xFF
+            seq = self._seq
+            self._stats.requests += 1
+            with self._pending_lock:
+                self._pending_seq, self._pending_reply = seq, None
+                self._reply_ready.clear()
+            try:
+                for attempt in range(retries + 1):
+                    flags = g.FrameFlag.RETRANSMIT if attempt else 0
+                    if attempt:
+                        self._stats.retransmitted += 1
+                    self._write(encode_frame(name, fields, seq, int(flags)))
+                    if self._reply_ready.wait(self.timeout_s):
+                        self._check_alive()
+                        with self._pending_lock:
+                            if self._pending_reply is not None:
+                                return self._pending_reply
+                self._stats.timeouts += 1
+                raise LinkTimeout(f"gripper firmware on {self.name} did not answer {name} (seq {seq}) in "
+                                  f"{retries + 1} tries of {self.timeout_s:g} s: check the cable and the board")
+            finally:
+                with self._pending_lock:
+                    self._pending_seq = None
+
+    def _write(self, data: bytes) -> None:
+        self._check_alive()
+        try:
+            with self._write_lock:
+                self.port.write(data)
+        except (serial.SerialException, OSError) as exc:
+            self._fail(PortError(f"writing to {self.name} failed: {exc}; the board may have been unplugged"))
+            raise self._failure from None
+
+    def _check_alive(self) -> None:
+        if self._failure is not None:
+            raise self._failure
+        if self._closed.is_set():
+            raise PortError(f"the link to {self.name} is closed")
+
+    def _fail(self, error: LinkError) -> None:
+        if self._failure is None:
+            self._failure = error
+        self._reply_ready.set()
+
+    # ------------------------------------------------------------------ receiving
+    def _read_loop(self) -> None:
+        while not self._closed.is_set():
+            try:
+                data = self.port.read(max(1, self.port.in_waiting))
+            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+                if not self._closed.is_set():
+                    self._fail(PortError(f"reading from {self.name} failed: {exc}; the board may have been unplugged"))
+                return
+            if data:
+                for item in self._decoder.feed(data):
+                    if isinstance(item, DecodedFrame):
+                        self._dispatch(item.message)
+
+    def _dispatch(self, msg: Message) -> None:
+        if msg.spec.is_request:
+            self._stats.echoed_requests += 1
+            return
+        if msg.is_reply:
+            with self._pending_lock:
+                if self._pending_seq == msg.seq and self._pending_reply is None:
+                    self._pending_reply = msg
+                    self._reply_ready.set()
+                    return
+            self._stats.duplicate_replies += 1
+            return
+        self._track_sequence(msg)
+        try:
+            self.messages.put_nowait(msg)
+        except queue.Full:
+            try:
+                self.messages.get_nowait()  # keep the newest: old telemetry is worth less
+            except queue.Empty:
+                pass
+            self._stats.queue_dropped += 1
+            self.messages.put_nowait(msg)
+        for callback in list(self._subscribers):
+            try:
+                callback(msg)
+            except Exception:  # noqa: BLE001 - a subscriber's bug must not stop the reader thread
+                self._stats.callback_errors += 1
+
+    def _track_sequence(self, msg: Message) -> None:
+        if msg.name == "event" and msg["kind"] == g.EventKind.BOOT:
+            # The firmware restarted: its counters start again.
+            self._last_unsolicited_seq = self._last_event_index = None
+        if self._last_unsolicited_seq is not None:
+            self._stats.frames_lost += (msg.seq - self._last_unsolicited_seq - 1) & 0xFF
+        self._last_unsolicited_seq = msg.seq
+        if msg.name == "event":
+            if self._last_event_index is not None:
+                self._stats.events_lost += (msg["event_index"] - self._last_event_index - 1) & 0xFFFF
+            self._last_event_index = msg["event_index"]
+
+    def subscribe(self, callback: Callable[[Message], None]) -> Callable[[], None]:
+        """Call `callback(message)` from the reader thread for every unsolicited message; returns an unsubscribe."""
+        self._subscribers.append(callback)
+        return lambda: self._subscribers.remove(callback) if callback in self._subscribers else None
+
+    @property
+    def stats(self) -> LinkStats:
+        """Host-side counters (a snapshot)."""
+        s = LinkStats(**self._stats.to_dict())
+        for k, v in self._decoder.stats.to_dict().items():
+            setattr(s, k, v)
+        return s
+
+    # ------------------------------------------------------------------ typed requests
+    def heartbeat(self) -> None:
+        self.request("heartbeat")
+
+    def identify(self) -> dict:
+        return self.request("identify_request", schema_hash=g.SCHEMA_HASH).fields
+
+    def config_get(self, name: str) -> int:
+        return self.request("config_get", param=_param(name).id)["value"]
+
+    def config_all(self) -> dict[str, int]:
+        return {name: self.config_get(name) for name in g.CONFIG_PARAMS}
+
+    def config_set(self, name: str, value: int) -> None:
+        p = _param(name)
+        if isinstance(value, bool) or not isinstance(value, int) or not p.min <= value <= p.max:
+            raise ConfigError(f"config {name}={value!r} is outside [{p.min}, {p.max}]: {p.doc}")
+        self.request("config_set", param=p.id, value=value)
+
+    def config_save(self) -> None:
+        self.request("config_save")
+
+    def config_reset(self) -> None:
+        self.request("config_reset")
+
+    def fsr_calibration_get(self, channel: int) -> tuple[list[int], list[int]]:
+        reply = self.request("fsr_calibration_get", channel=_channel(channel))
+        return reply["adc_counts"], reply["force_mn"]
+
+    def fsr_calibration_set(self, channel: int, adc_counts: list[int], force_mn: list[int]) -> None:
+        adc, force = [int(x) for x in adc_counts], [int(x) for x in force_mn]
+        if len(adc) != g.CALIBRATION_KNOTS or len(force) != g.CALIBRATION_KNOTS:
+            raise InputError(f"FSR calibration needs {g.CALIBRATION_KNOTS} knots (got {len(adc)} ADC, {len(force)} force)")
+        if any(b <= a for a, b in zip(adc, adc[1:])) or adc[0] < 0 or adc[-1] > 1023:
+            raise InputError("FSR calibration ADC knots must increase strictly within 0-1023")
+        if any(b < a for a, b in zip(force, force[1:])) or force[0] < 0 or force[-1] > 0xFFFF:
+            raise InputError("FSR calibration forces must be non-decreasing within 0-65535 mN")
+        self.request("fsr_calibration_set", channel=_channel(channel), adc_counts=adc, force_mn=force)
+
+    def grip_close(self) -> None:
+        self.request("grip_close")
+
+    def grip_lift(self) -> None:
+        self.request("grip_lift")
+
+    def grip_open(self) -> None:
+        self.request("grip_open")
+
+    def grip_hold(self) -> None:
+        self.request("grip_hold")
+
+    def servo_raw(self, pulse_us: int) -> None:
+        self.request("servo_raw", pulse_us=int(pulse_us))
+
+    def firmware_stats(self) -> dict:
+        """The firmware's own receive/transmit counters."""
+        return self.request("link_stats_get").fields
+
+
+def _param(name: str):
+    try:
+        return g.CONFIG_PARAMS[name]
+    except KeyError:
+        raise ConfigError(f"unknown config parameter {name!r}: choose one of {', '.join(g.CONFIG_PARAMS)}") from None
+
+
+def _channel(channel: int) -> int:
+    if not isinstance(channel, int) or not 0 <= channel < g.FSR_CHANNELS:
+        raise InputError(f"FSR channel {channel!r} does not exist: use 0-{g.FSR_CHANNELS - 1}")
+    return channel
