@@ -70,3 +70,16 @@ def test_text_longer_than_its_limit_is_refused():
 def test_wrong_payload_length_is_a_codec_error():
     with pytest.raises(CodecError, match="expected 5"):
         decode_payload(g.MESSAGES["config_set"], b"\x01\x02")
+
+
+def test_telemetry_converts_to_si_units():
+    import math
+    from gripsense.protocol.codec import Message
+    from gripsense.protocol.units import TelemetrySample
+    msg = Message("telemetry", {"time_ms": 1500, "force_mn": [400] * 8, "correlation_q15": -16384,
+                                "slip_determinant_micro": 5000, "state": g.GripState.COMPENSATING,
+                                "servo_angle_cdeg": 9000, "vacuum_pressure_pa": -60000})
+    s = TelemetrySample.from_message(msg)
+    assert s.t_s == 1.5 and s.forces_n == (0.4,) * 8 and s.correlation == -0.5
+    assert s.slip_determinant == 0.005 and s.state == "compensating"
+    assert math.isclose(s.servo_angle_rad, math.pi / 2) and s.vacuum_pressure_pa == -60000.0
