@@ -1,0 +1,117 @@
+"""Point-cloud geometry shared by the segmenter and the vacuum check: RANSAC planes, outliers.
+
+`ransac_plane` is the vectorised RANSAC of Fischler and Bolles with adaptive stopping (the
+hypothesis count needed for `confidence`, recomputed from the best inlier ratio so far, as
+Open3D's `segment_plane` does) and a least-squares refit to the inliers, which is what
+makes the normal accurate. `statistical_inliers` is the neighbour-distance filter PCL and
+Open3D call statistical outlier removal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from gripsense.errors import InputError
+
+
+@dataclass
+class Plane:
+    """n·p + d = 0 with unit normal n; `inliers` indexes the points it was fitted to."""
+
+    normal: np.ndarray
+    offset: float
+    inliers: np.ndarray
+    iterations: int = 0
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        return np.abs(points @ self.normal + self.offset)
+
+
+def as_points(points, what: str = "point cloud") -> np.ndarray:
+    """(N,3) float64 with non-finite rows dropped; InputError for any other shape."""
+    arr = np.asarray(points)
+    if arr.ndim != 2 or arr.shape[1] != 3 or not np.issubdtype(arr.dtype, np.number):
+        raise InputError(f"{what} has shape {arr.shape} {arr.dtype}: expected an (N, 3) array of metres")
+    arr = arr.astype(float, copy=False)
+    return arr[np.all(np.isfinite(arr), axis=1)]
+
+
+def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """Least-squares plane through `points`: (normal, offset, centroid, axes by decreasing variance)."""
+    centroid = points.mean(axis=0)
+    # The right singular vectors of the centred points are the principal axes (PCA).
+    _, _, vt = np.linalg.svd(points - centroid, full_matrices=False)
+    normal = vt[2]
+    return normal, float(-normal @ centroid), centroid, vt
+
+
+def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator | int = 0,
+                 confidence: float = 0.99999999, max_iterations: int = 1000, batch: int = 16,
+                 refit: bool = True) -> Plane | None:
+    """The plane with most points within `distance_m`, or None when there are fewer than 3 points."""
+    n = len(points)
+    if n < 3:
+        return None
+    if distance_m <= 0:
+        raise InputError(f"RANSAC distance threshold {distance_m} m is invalid: give a positive distance in metres")
+    if not 0 < confidence < 1:
+        raise InputError(f"RANSAC confidence {confidence} is invalid: give a probability between 0 and 1")
+    rng = np.random.default_rng(rng)
+    origin = points.mean(axis=0)
+    P = (points - origin).astype(np.float32)   # centred float32: accurate enough and twice as fast
+    X, Y, Z = (np.ascontiguousarray(P[:, i]) for i in range(3))
+    thr = np.float32(distance_m)
+    best_count, best_normal, best_d = 0, None, 0.0
+    needed, done = max_iterations, 0
+    while done < min(needed, max_iterations):
+        # Hypotheses are drawn in batches (vectorised normals) and scored one by one: a
+        # three-term axpy per hypothesis beats a (N,3)x(3,B) matrix product, whose BLAS
+        # kernel is slow for an inner dimension of 3.
+        b = min(batch, max_iterations - done)
+        idx = rng.integers(0, n, (b, 3))
+        p0, p1, p2 = P[idx[:, 0]], P[idx[:, 1]], P[idx[:, 2]]
+        normals = np.cross(p1 - p0, p2 - p0)
+        norms = np.linalg.norm(normals, axis=1)
+        for k in range(b):
+            done += 1
+            if norms[k] < 1e-12:
+                continue        # collinear or repeated sample
+            nx, ny, nz = normals[k] / norms[k]
+            d = -(nx * p0[k, 0] + ny * p0[k, 1] + nz * p0[k, 2])
+            count = int(np.count_nonzero(np.abs(nx * X + ny * Y + nz * Z + d) < thr))
+            if count > best_count:
+                best_count, best_normal, best_d = count, np.array([nx, ny, nz], dtype=float), float(d)
+                w = best_count / n
+                needed = 0 if w >= 1 else int(np.ceil(np.log(1 - confidence) / np.log(max(1e-12, 1 - w ** 3))))
+            if done >= needed:
+                break
+    if best_normal is None:
+        return None
+    normal, d = best_normal, best_d
+    inliers = np.nonzero(np.abs(P @ normal.astype(np.float32) + np.float32(d)) < thr)[0]
+    if refit and len(inliers) >= 3:
+        # Least squares on the inliers, then the inliers of the refined plane: the normal of a
+        # three-point hypothesis carries the noise of three points, the refit that of thousands.
+        for _ in range(2):
+            normal, d, _, _ = fit_plane(P[inliers].astype(float))
+            inliers = np.nonzero(np.abs(P @ normal.astype(np.float32) + np.float32(d)) < thr)[0]
+            if len(inliers) < 3:
+                break
+    return Plane(normal, float(d - normal @ origin), inliers, iterations=done)
+
+
+def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: float = 2.0) -> np.ndarray:
+    """Boolean mask of points whose mean distance to their `neighbours` nearest is within
+    mean + std_ratio * std of all such distances (Open3D's remove_statistical_outlier)."""
+    n = len(points)
+    if neighbours < 1:
+        raise InputError(f"outlier neighbour count {neighbours} is invalid: give at least 1")
+    if n <= neighbours:
+        return np.ones(n, dtype=bool)
+    tree = cKDTree(points)
+    dist, _ = tree.query(points, k=neighbours + 1, workers=-1)
+    mean = dist[:, 1:].mean(axis=1)   # column 0 is the point itself
+    return mean <= mean.mean() + std_ratio * mean.std()

@@ -1,0 +1,92 @@
+"""Parameters of the vacuum-suitability check, with the paper's values where it gives them.
+
+What the paper leaves open, and why these values:
+- ransac_distance_m = 1.5 mm. On a ball of radius R, a plane keeps the points within +-t of
+  it on a cap about 4 sqrt(R t) across: for our 3.4 cm-radius ball 2.9 cm at 1.5 mm (the
+  paper measured 2.54 cm) but 4.0 cm at 3 mm, which passes the 3.4 cm threshold (seen on
+  renders). The D435i's noise at 0.35-0.5 m is 0.5-0.9 mm RMS plus 1 mm quantisation, so a
+  flat face still keeps most of its points within 1.5 mm; the least-squares refit and the
+  support grid's closing recover the rest (box and block diameters change < 1 mm from 2 mm).
+- outlier_neighbours = 20, outlier_std_ratio = 2.0: the values of PCL's and Open3D's
+  tutorials; at D435i density (about 1 mm between points) 20 neighbours span a 3 mm disc.
+- min_plane_points = 200: a plane must hold enough points to be a surface (a 1.7 cm cup
+  covers about 250 points at 0.4 m); a handful of stray points can otherwise "make a plane".
+- ransac_confidence = 0.99999999: Open3D's default, so the adaptive stopping is comparable.
+
+Beyond the paper (each can be switched off to run the paper's algorithm as printed):
+- require_support: the circle must lie on measured surface, not just inside the convex hull.
+  A ring of inliers (a plane slicing a ball, the rim of a cup) has a large hull and no
+  surface inside it.
+- tool_radius_m / check_clearance: nothing else of the object may stand within the tool's
+  radius above the suction point, or the tool cannot reach it (the bottom inside a cup).
+- circle = "largest": the largest circle anywhere on the surface instead of at the centre
+  of the hull's extents; check_com with max_com_offset_m rejects suction points too far
+  from the object's centre of mass (estimated from the cloud) to lift it level.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from gripsense.errors import ConfigError
+
+CIRCLES = ("hull_centre", "largest")
+
+
+@dataclass(frozen=True)
+class VacuumParams:
+    suction_diameter_m: float = 0.017     # the paper's suction cup
+    safety_factor: float = 2.0            # the paper's factor: threshold 3.4 cm
+    max_planes: int = 3                   # RANSAC repeated on the outliers, up to three planes
+    ransac_distance_m: float = 0.0015
+    ransac_confidence: float = 0.99999999
+    ransac_max_iterations: int = 1000
+    min_plane_points: int = 200
+    outlier_neighbours: int = 20
+    outlier_std_ratio: float = 2.0
+    circle: str = "hull_centre"           # the paper's: centre of the hull's x/y extents
+    require_support: bool = True
+    support_cell_m: float | None = None   # None: twice the median point spacing
+    check_clearance: bool = True
+    tool_radius_m: float = 0.03           # assumption: the vacuum tool's body, 6 cm across
+    clearance_tolerance_m: float = 0.005  # points this close above the face do not block
+    check_com: bool = False
+    max_com_offset_m: float = 0.02
+    seed: int = 0
+
+    def __post_init__(self):
+        positive = ("suction_diameter_m", "safety_factor", "ransac_distance_m", "tool_radius_m",
+                    "max_com_offset_m", "outlier_std_ratio")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"vacuum parameter {name} = {getattr(self, name)} is invalid: it must be positive")
+        for name in ("max_planes", "ransac_max_iterations", "min_plane_points", "outlier_neighbours"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigError(f"vacuum parameter {name} = {getattr(self, name)} is invalid: it must be at least 1")
+        if self.circle not in CIRCLES:
+            raise ConfigError(f"vacuum parameter circle = {self.circle!r} is invalid: choose one of {', '.join(CIRCLES)}")
+        if self.support_cell_m is not None and self.support_cell_m <= 0:
+            raise ConfigError(f"vacuum parameter support_cell_m = {self.support_cell_m} is invalid: positive metres or None")
+
+    @property
+    def threshold_m(self) -> float:
+        """The smallest acceptable circle diameter: suction cup diameter times the safety factor."""
+        return self.suction_diameter_m * self.safety_factor
+
+    @classmethod
+    def paper(cls, **overrides) -> "VacuumParams":
+        """The algorithm exactly as the paper describes it (no support, clearance or CoM checks)."""
+        values = dict(require_support=False, check_clearance=False, check_com=False, circle="hull_centre")
+        values.update(overrides)
+        return cls(**values)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "VacuumParams":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ConfigError(f"unknown vacuum parameter(s) {', '.join(unknown)}: valid ones are {', '.join(sorted(known))}")
+        return cls(**d)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
