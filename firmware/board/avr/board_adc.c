@@ -1,0 +1,88 @@
+/* Sampling: Timer2 starts a 1 kHz round of 9 interrupt-chained ADC conversions (A0-A7, then A8). */
+#include <avr/interrupt.h>
+#include <avr/io.h>
+#include <string.h>
+
+#include "gs_board.h"
+
+/* /128 gives 125 kHz, inside the datasheet's 50-200 kHz for 10 bits: 8 x 13 ADC clocks = 832 us.
+   The pressure channel is converted at /64 (250 kHz, ~9 bits, plenty for a vacuum threshold)
+   so that all nine fit in the 1 ms period with the conversion-start jitter of a real ADC. */
+#define ADPS_FSR ((1 << ADPS2) | (1 << ADPS1) | (1 << ADPS0))
+#define ADPS_PRESSURE ((1 << ADPS2) | (1 << ADPS1))
+
+static volatile uint16_t round_buf[GS_BOARD_CHANNELS];
+static volatile uint16_t ready_buf[GS_BOARD_CHANNELS];
+static volatile uint8_t slot;
+static volatile uint8_t busy;
+static volatile uint8_t ready;
+static volatile uint16_t overruns;
+
+static void start(uint8_t ch)
+{
+    /* The mux is latched at the start of a conversion, so it is set only while the ADC is idle. */
+    ADMUX = (uint8_t)((1 << REFS0) | (ch & 7));
+    ADCSRB = ch >= 8 ? (uint8_t)(1 << MUX5) : 0;
+    ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | (ch >= 8 ? ADPS_PRESSURE : ADPS_FSR));
+}
+
+void gs_board_adc_init(void)
+{
+    DIDR0 = 0xFF; /* A0-A7 analog only: no digital input buffer current */
+    DIDR2 = 0x01; /* A8 */
+    ADCSRA = (uint8_t)((1 << ADEN) | ADPS_FSR);
+    /* Timer2 CTC: 16 MHz / 64 / 250 = 1 kHz. */
+    TCCR2A = (uint8_t)(1 << WGM21);
+    TCCR2B = (uint8_t)(1 << CS22);
+    OCR2A = 249;
+    TIMSK2 = (uint8_t)(1 << OCIE2A);
+}
+
+ISR(TIMER2_COMPA_vect)
+{
+    if (busy)
+        return; /* cannot happen with 9 conversions < 1 ms; the round simply continues */
+    busy = 1;
+    slot = 0;
+    start(0);
+}
+
+ISR(ADC_vect)
+{
+    uint8_t s = slot;
+    round_buf[s] = ADC;
+    if (++s < GS_BOARD_CHANNELS) {
+        slot = s;
+        start(s);
+        return;
+    }
+    if (ready)
+        overruns++;
+    for (uint8_t i = 0; i < GS_BOARD_CHANNELS; i++)
+        ready_buf[i] = round_buf[i];
+    ready = 1;
+    busy = 0;
+}
+
+uint8_t gs_board_adc_take(uint16_t out[GS_BOARD_CHANNELS])
+{
+    uint8_t got;
+    cli();
+    got = ready;
+    if (got) {
+        for (uint8_t i = 0; i < GS_BOARD_CHANNELS; i++)
+            out[i] = ready_buf[i];
+        ready = 0;
+    }
+    sei();
+    return got;
+}
+
+uint16_t gs_board_adc_overruns(void)
+{
+    uint16_t n;
+    cli();
+    n = overruns;
+    sei();
+    return n;
+}

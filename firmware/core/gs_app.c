@@ -1,0 +1,140 @@
+/* The application loop body: calibrate, run the grip state machine, telemetry, vacuum and host liveness. */
+#include "gs_app.h"
+
+#include <string.h>
+
+#include "gs_hal.h"
+
+struct gs_app gs_app;
+
+/* Room kept free in the transmit buffer for one reply: replies take precedence over telemetry. */
+#define REPLY_RESERVE (GS_MAX_ENCODED + 1)
+
+uint8_t gs_app_send(uint8_t id, uint8_t seq, uint8_t flags, const union gs_message *m)
+{
+    uint8_t payload[GS_MAX_PAYLOAD];
+    uint8_t frame[GS_MAX_ENCODED + 1];
+    uint8_t len = gs_encode_payload(id, m, payload);
+    uint8_t n = gs_frame_encode(id, seq, flags, payload, len, frame);
+    /* Unsolicited frames must not crowd out a reply: they leave room for the longest one. */
+    uint16_t need = (uint16_t)(n + ((flags & GS_FRAME_FLAG_REPLY) ? 0 : REPLY_RESERVE));
+    if (n && gs_hal_tx_free() >= need && gs_hal_tx(frame, n))
+        return 1;
+    gs_app.dropped++;
+    return 0;
+}
+
+static void unsolicited(uint8_t id, const union gs_message *m)
+{
+    /* The seq advances even when the frame is dropped, so the host sees the gap. */
+    gs_app_send(id, gs_app.tx_seq++, 0, m);
+}
+
+void gs_app_event(uint8_t kind, uint8_t detail, int32_t value)
+{
+    union gs_message m;
+    m.event.time_ms = gs_app.now_ms;
+    m.event.event_index = gs_app.event_index++;
+    m.event.kind = kind;
+    m.event.detail = detail;
+    m.event.value = value;
+    unsolicited(GS_MSG_EVENT, &m);
+}
+
+uint16_t gs_servo_pulse_us(int32_t angle_cdeg)
+{
+    if (angle_cdeg < 0) angle_cdeg = 0;
+    if (angle_cdeg > 18000) angle_cdeg = 18000;
+    return (uint16_t)(600 + angle_cdeg / 10);
+}
+
+int32_t gs_servo_angle_cdeg(uint16_t pulse_us)
+{
+    if (pulse_us < 600) pulse_us = 600;
+    if (pulse_us > 2400) pulse_us = 2400;
+    return ((int32_t)pulse_us - 600) * 10;
+}
+
+int32_t gs_pressure_pa(uint16_t adc)
+{
+    /* XGZP6847A vacuum range: 0.5 V = -100 kPa, 4.5 V = 0 kPa on a 5 V reference, 25 Pa per mV. */
+    int32_t mv = (int32_t)adc * 5000 / 1023;
+    return (mv - 500) * 25 - 100000;
+}
+
+void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options)
+{
+    memset(&gs_app, 0, sizeof gs_app);
+    gs_app.board = board;
+    gs_app.build_options = build_options;
+    gs_app.cache_seq = -1;
+    gs_rx_init(&gs_app.rx);
+    gs_grip_init(&gs_app.grip);
+    uint8_t load = gs_store_load(&gs_app.cfg, &gs_app.cal);
+    gs_app_event(GS_EVENT_KIND_BOOT, reset_cause, 0);
+    if (load == GS_LOAD_CORRUPT)
+        gs_app_event(GS_EVENT_KIND_FAULT, GS_FAULT_CODE_EEPROM_CORRUPT, 0);
+}
+
+static void telemetry(const uint16_t force_mn[GS_FSR_CHANNELS])
+{
+    union gs_message m;
+    m.telemetry.time_ms = gs_app.now_ms;
+    memcpy(m.telemetry.force_mn, force_mn, sizeof m.telemetry.force_mn);
+    m.telemetry.correlation_q15 = gs_app.grip.last_r_q15;
+    m.telemetry.slip_determinant_micro = gs_app.grip.last_det_micro;
+    m.telemetry.state = gs_app.grip.state;
+    m.telemetry.servo_angle_cdeg = (int16_t)gs_app.grip.angle_cdeg;
+    m.telemetry.vacuum_pressure_pa = gs_app.pressure_pa;
+    unsolicited(GS_MSG_TELEMETRY, &m);
+}
+
+static void vacuum(uint16_t adc)
+{
+    if (!(gs_app.build_options & GS_BUILD_OPTION_PRESSURE_SENSOR))
+        return;
+    gs_app.pressure_adc = adc;
+    gs_app.pressure_pa = gs_pressure_pa(adc);
+    int32_t seal = GS_CFG(&gs_app.cfg, VACUUM_SEAL_THRESHOLD_PA);
+    int32_t hyst = GS_CFG(&gs_app.cfg, VACUUM_HYSTERESIS_PA);
+    if (!gs_app.sealed && gs_app.pressure_pa <= seal) {
+        gs_app.sealed = 1;
+        gs_app_event(GS_EVENT_KIND_VACUUM_SEALED, 0, gs_app.pressure_pa);
+    } else if (gs_app.sealed && gs_app.pressure_pa > seal + hyst) {
+        gs_app.sealed = 0;
+        gs_app_event(GS_EVENT_KIND_VACUUM_LEAK, 0, gs_app.pressure_pa);
+    }
+}
+
+static void liveness(void)
+{
+    uint8_t s = gs_app.grip.state;
+    if (s != GS_GRIP_STATE_HOLDING && s != GS_GRIP_STATE_COMPENSATING) {
+        gs_app.host_seen_ms = gs_app.now_ms; /* the timer runs only while holding */
+        return;
+    }
+    if (!gs_app.host_lost &&
+        gs_app.now_ms - gs_app.host_seen_ms > (uint32_t)GS_CFG(&gs_app.cfg, HOST_TIMEOUT_MS)) {
+        /* Keep holding: dropping the object is worse than holding it too long. */
+        gs_app.host_lost = 1;
+        gs_app_event(GS_EVENT_KIND_HOST_LOST, 0, (int32_t)(gs_app.now_ms - gs_app.host_seen_ms));
+    }
+}
+
+void gs_app_sample(const uint16_t fsr_adc[GS_FSR_CHANNELS], uint16_t pressure_adc)
+{
+    uint16_t force[GS_FSR_CHANNELS];
+    gs_app.now_ms += 1000 / GS_SAMPLE_RATE_HZ;
+    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++)
+        force[ch] = gs_calib_force(&gs_app.cal.ch[ch], fsr_adc[ch]);
+    gs_grip_sample(&gs_app.grip, &gs_app.cfg, force, gs_app.now_ms);
+    vacuum(pressure_adc);
+    liveness();
+    int32_t rate = GS_CFG(&gs_app.cfg, TELEMETRY_RATE_HZ);
+    if (rate > 0) {
+        if (gs_app.telemetry_left == 0 || gs_app.telemetry_left > GS_SAMPLE_RATE_HZ / rate)
+            gs_app.telemetry_left = (uint16_t)(GS_SAMPLE_RATE_HZ / rate);
+        if (--gs_app.telemetry_left == 0)
+            telemetry(force);
+    }
+}

@@ -1,0 +1,235 @@
+/* The request dispatcher: handshake gate, reply cache, one reply per request (protocol/README.md). */
+#include <string.h>
+
+#include "gs_app.h"
+#include "gs_hal.h"
+
+static void reply(uint8_t id, uint8_t seq, const union gs_message *m)
+{
+    /* Cache the encoded reply: a retransmission is answered from here and never executed twice. */
+    uint8_t payload[GS_MAX_PAYLOAD];
+    uint8_t len = gs_encode_payload(id, m, payload);
+    gs_app.cache_len = gs_frame_encode(id, seq, GS_FRAME_FLAG_REPLY, payload, len, gs_app.cache);
+    gs_app.cache_seq = seq;
+    if (!gs_hal_tx(gs_app.cache, gs_app.cache_len))
+        gs_app.dropped++;
+}
+
+static void ack(uint8_t seq)
+{
+    union gs_message m;
+    m.ack.unused_ = 0;
+    reply(GS_MSG_ACK, seq, &m);
+}
+
+static void nak(uint8_t seq, uint8_t status, uint8_t detail)
+{
+    union gs_message m;
+    m.nak.status = status;
+    m.nak.detail = detail;
+    reply(GS_MSG_NAK, seq, &m);
+}
+
+static void status_reply(uint8_t seq, uint8_t status, uint8_t detail)
+{
+    if (status == GS_STATUS_OK)
+        ack(seq);
+    else
+        nak(seq, status, detail);
+}
+
+static void identify(uint8_t seq, uint32_t host_hash)
+{
+    union gs_message m;
+    gs_app.unlocked = host_hash == GS_SCHEMA_HASH;
+    m.identify_response.protocol_major = GS_PROTOCOL_MAJOR;
+    m.identify_response.protocol_minor = GS_PROTOCOL_MINOR;
+    m.identify_response.schema_hash = GS_SCHEMA_HASH;
+    m.identify_response.firmware_major = GS_FIRMWARE_MAJOR;
+    m.identify_response.firmware_minor = GS_FIRMWARE_MINOR;
+    m.identify_response.firmware_patch = GS_FIRMWARE_PATCH;
+    m.identify_response.board = gs_app.board;
+    m.identify_response.sensor_count = GS_FSR_CHANNELS;
+    m.identify_response.sample_rate_hz = GS_SAMPLE_RATE_HZ;
+    m.identify_response.build_options = gs_app.build_options;
+    reply(GS_MSG_IDENTIFY_RESPONSE, seq, &m);
+}
+
+static void link_stats(uint8_t seq)
+{
+    union gs_message m;
+    const struct gs_rx_stats *s = &gs_app.rx.stats;
+    m.link_stats.frames_ok = s->frames_ok;
+    m.link_stats.bad_crc = s->bad_crc;
+    m.link_stats.bad_cobs = s->bad_cobs;
+    m.link_stats.oversize = s->oversize;
+    m.link_stats.truncated = s->truncated;
+    m.link_stats.unknown_id = s->unknown_id;
+    m.link_stats.dropped = gs_app.dropped;
+    m.link_stats.retransmitted = gs_app.retransmitted;
+    reply(GS_MSG_LINK_STATS, seq, &m);
+}
+
+static uint8_t gripping(void)
+{
+    uint8_t s = gs_app.grip.state;
+    return s == GS_GRIP_STATE_CLOSING || s == GS_GRIP_STATE_HOLDING || s == GS_GRIP_STATE_COMPENSATING;
+}
+
+static void calibration_set(uint8_t seq, const struct gs_fsr_calibration_set *m)
+{
+    if (m->channel >= GS_FSR_CHANNELS) {
+        nak(seq, GS_STATUS_BAD_VALUE, 0);
+        return;
+    }
+    struct gs_calib_table t;
+    memcpy(t.adc, m->adc_counts, sizeof t.adc);
+    memcpy(t.force_mn, m->force_mn, sizeof t.force_mn);
+    uint8_t bad = gs_calib_check(&t);
+    if (bad) {
+        nak(seq, GS_STATUS_BAD_VALUE, (uint8_t)(bad - 1));
+        return;
+    }
+    gs_app.cal.ch[m->channel] = t;
+    ack(seq);
+}
+
+static void calibration_get(uint8_t seq, uint8_t channel)
+{
+    if (channel >= GS_FSR_CHANNELS) {
+        nak(seq, GS_STATUS_BAD_VALUE, 0);
+        return;
+    }
+    union gs_message m;
+    m.fsr_calibration.channel = channel;
+    memcpy(m.fsr_calibration.adc_counts, gs_app.cal.ch[channel].adc, sizeof m.fsr_calibration.adc_counts);
+    memcpy(m.fsr_calibration.force_mn, gs_app.cal.ch[channel].force_mn, sizeof m.fsr_calibration.force_mn);
+    reply(GS_MSG_FSR_CALIBRATION, seq, &m);
+}
+
+static void execute(uint8_t id, uint8_t seq, const union gs_message *m)
+{
+    union gs_message r;
+    int32_t v;
+    switch (id) {
+    case GS_MSG_HEARTBEAT:
+        ack(seq);
+        break;
+    case GS_MSG_CONFIG_GET: {
+        uint8_t st = gs_config_get(&gs_app.cfg, m->config_get.param, &v);
+        if (st != GS_STATUS_OK) {
+            nak(seq, st, m->config_get.param);
+            break;
+        }
+        r.config_value.param = m->config_get.param;
+        r.config_value.value = v;
+        reply(GS_MSG_CONFIG_VALUE, seq, &r);
+        break;
+    }
+    case GS_MSG_CONFIG_SET: {
+        uint8_t st = gs_config_set(&gs_app.cfg, m->config_set.param, m->config_set.value);
+        status_reply(seq, st, st == GS_STATUS_UNKNOWN_PARAM ? m->config_set.param : 1);
+        break;
+    }
+    case GS_MSG_CONFIG_SAVE:
+        /* The reply follows when the write is verified (gs_app_poll); until then requests get `busy`. */
+        gs_store_begin(&gs_app.store, &gs_app.cfg, &gs_app.cal);
+        gs_app.saving = 1;
+        gs_app.save_seq = seq;
+        gs_app.cache_seq = seq;
+        gs_app.cache_len = 0;
+        break;
+    case GS_MSG_CONFIG_RESET:
+        gs_config_defaults(&gs_app.cfg);
+        ack(seq);
+        break;
+    case GS_MSG_FSR_CALIBRATION_GET:
+        calibration_get(seq, m->fsr_calibration_get.channel);
+        break;
+    case GS_MSG_FSR_CALIBRATION_SET:
+        /* A table changing under a running grip would change the forces the detector compares. */
+        if (gripping())
+            nak(seq, GS_STATUS_BAD_STATE, 0);
+        else
+            calibration_set(seq, &m->fsr_calibration_set);
+        break;
+    case GS_MSG_GRIP_CLOSE:
+        status_reply(seq, gs_grip_close(&gs_app.grip, &gs_app.cfg), 0);
+        break;
+    case GS_MSG_GRIP_LIFT:
+        status_reply(seq, gs_grip_lift(&gs_app.grip, &gs_app.cfg), 0);
+        break;
+    case GS_MSG_GRIP_OPEN:
+        status_reply(seq, gs_grip_open(&gs_app.grip, &gs_app.cfg), 0);
+        break;
+    case GS_MSG_GRIP_HOLD:
+        status_reply(seq, gs_grip_hold(&gs_app.grip, &gs_app.cfg), 0);
+        break;
+    case GS_MSG_SERVO_RAW:
+        status_reply(seq, gs_grip_servo_raw(&gs_app.grip, &gs_app.cfg, m->servo_raw.pulse_us), 0);
+        break;
+    case GS_MSG_LINK_STATS_GET:
+        link_stats(seq);
+        break;
+    default:
+        nak(seq, GS_STATUS_UNKNOWN_MESSAGE, id);
+        break;
+    }
+}
+
+/* One frame that passed COBS and CRC (known or unknown id). */
+static void handle(const struct gs_frame *f, uint8_t known)
+{
+    if (f->id >= 0x80)
+        return; /* firmware-to-host ids are not requests: a loopback or a crossed wire, never answered */
+    gs_app.host_seen_ms = gs_app.now_ms;
+    gs_app.host_lost = 0;
+    if (gs_app.cache_seq == f->seq) {
+        gs_app.retransmitted++;
+        /* A save still running has no reply yet; it is sent when the write ends. */
+        if (gs_app.cache_len && !gs_hal_tx(gs_app.cache, gs_app.cache_len))
+            gs_app.dropped++;
+        return;
+    }
+    if (!known) {
+        nak(f->seq, GS_STATUS_UNKNOWN_MESSAGE, f->id);
+        return;
+    }
+    union gs_message m;
+    if (gs_decode_payload(f->id, &m, f->payload, f->len) != GS_DECODE_OK) {
+        nak(f->seq, GS_STATUS_BAD_LENGTH, f->len);
+        return;
+    }
+    if (f->id == GS_MSG_IDENTIFY_REQUEST) {
+        identify(f->seq, m.identify_request.schema_hash);
+        return;
+    }
+    if (!gs_app.unlocked) {
+        nak(f->seq, GS_STATUS_VERSION_MISMATCH, 0);
+        return;
+    }
+    if (gs_app.saving) {
+        nak(f->seq, GS_STATUS_BUSY, 0);
+        return;
+    }
+    execute(f->id, f->seq, &m);
+}
+
+void gs_app_rx_byte(uint8_t byte)
+{
+    struct gs_frame f;
+    uint8_t r = gs_rx_byte(&gs_app.rx, byte, &f);
+    if (r == GS_RX_FRAME || r == GS_RX_UNKNOWN)
+        handle(&f, r == GS_RX_FRAME);
+}
+
+void gs_app_poll(void)
+{
+    if (!gs_app.saving)
+        return;
+    uint8_t r = gs_store_poll(&gs_app.store, &gs_app.cfg, &gs_app.cal);
+    if (r == 0)
+        return;
+    gs_app.saving = 0;
+    status_reply(gs_app.save_seq, r == 1 ? GS_STATUS_OK : GS_STATUS_STORAGE_ERROR, 0);
+}
