@@ -1,0 +1,353 @@
+"""The cell file: one TOML describing arm, tools, workspace, camera, calibrations and thresholds.
+
+`load_cell(path)` parses and validates it; every error names the file, the key and what is
+allowed. Sections and keys are documented in gripsense/data/cell.example.toml, which also
+supplies the defaults of every key a file leaves out.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gripsense.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class ToolConfig:
+    name: str
+    tcp_offset_m: tuple[float, float, float]
+    tcp_rpy_deg: tuple[float, float, float]
+    mass_kg: float
+    center_of_gravity_m: tuple[float, float, float]
+
+    def tcp_pose(self):
+        """The TCP in the flange frame as a Pose."""
+        from gripsense.arm.pose import Pose
+        return Pose.from_rpy_deg(self.tcp_offset_m, self.tcp_rpy_deg)
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    driver: str
+    address: str
+    speed_m_s: float
+    accel_m_s2: float
+    joint_speed_deg_s: float
+    joint_accel_deg_s2: float
+    initial_joints_deg: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box in the base frame (metres)."""
+    x_m: tuple[float, float]
+    y_m: tuple[float, float]
+    z_m: tuple[float, float] = (-math.inf, math.inf)
+
+    def contains(self, point_m, tol_m: float = 1e-9) -> bool:
+        p = np.asarray(point_m, dtype=float)
+        return all(lo - tol_m <= v <= hi + tol_m for v, (lo, hi) in zip(p, (self.x_m, self.y_m, self.z_m)))
+
+    def violation(self, point_m, tol_m: float = 1e-9) -> str | None:
+        """Which bound the point breaks, as text; None when inside."""
+        p = np.asarray(point_m, dtype=float)
+        for axis, v, (lo, hi) in zip("xyz", p, (self.x_m, self.y_m, self.z_m)):
+            if v < lo - tol_m:
+                return f"{axis} = {v:.3f} m is below the minimum {lo:.3f} m"
+            if v > hi + tol_m:
+                return f"{axis} = {v:.3f} m is above the maximum {hi:.3f} m"
+        return None
+
+    @property
+    def centre_m(self) -> np.ndarray:
+        return np.array([(self.x_m[0] + self.x_m[1]) / 2, (self.y_m[0] + self.y_m[1]) / 2,
+                         (self.z_m[0] + self.z_m[1]) / 2 if math.isfinite(self.z_m[0]) else 0.0])
+
+
+@dataclass(frozen=True)
+class WorkspaceConfig(Box):
+    table_clearance_m: float = 0.005
+    flange_clearance_m: float = 0.06
+
+
+@dataclass(frozen=True)
+class PlaceConfig:
+    position_m: tuple[float, float, float]
+    release_clearance_m: float
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    waypoint_height_m: float
+    pregrasp_offset_m: float
+    lift_height_m: float
+    transfer_height_m: float
+    retreat_offset_m: float
+    slow_speed_m_s: float
+    segment_step_m: float
+
+
+@dataclass(frozen=True)
+class VacuumConfig:
+    approach_speed_m_s: float
+    approach_start_m: float
+    max_extra_depth_m: float
+    poll_s: float
+    seal_kpa: float
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    driver: str
+    serial: str
+    width: int
+    height: int
+    fps: int
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    driver: str
+    port: str
+
+
+@dataclass(frozen=True)
+class CalibrationFiles:
+    """Paths to calibration files, resolved against the cell file's folder; None = not set."""
+    hand_eye: Path | None
+    fsr: Path | None
+    servo: Path | None
+
+
+@dataclass(frozen=True)
+class ThresholdsConfig:
+    contact_threshold_n: float
+    slip_threshold: float
+    suction_diameter_m: float
+    suction_safety_factor: float
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    arm: ArmConfig
+    tools: dict[str, ToolConfig]
+    workspace: WorkspaceConfig
+    pick_area: Box
+    place: PlaceConfig
+    motion: MotionConfig
+    vacuum: VacuumConfig
+    camera: CameraConfig
+    gripper: GripperConfig
+    calibration: CalibrationFiles
+    thresholds: ThresholdsConfig
+    source: str = field(default="<defaults>")
+
+    def tool(self, name: str) -> ToolConfig:
+        if name not in self.tools:
+            raise ConfigError(f"{self.source}: no tool {name!r} in [tools]; defined: {', '.join(sorted(self.tools))}")
+        return self.tools[name]
+
+
+# --- validation helpers -------------------------------------------------------------------------
+
+class _Section:
+    """Reads keys of one table, remembering which were used so that unknown keys are reported."""
+
+    def __init__(self, source: str, name: str, table: dict, defaults: dict):
+        self.source, self.name, self.table, self.defaults = source, name, table, defaults
+        if not isinstance(table, dict):
+            raise ConfigError(f"{source}: [{name}] must be a table, got {type(table).__name__}")
+        unknown = sorted(set(table) - set(defaults))
+        if unknown:
+            raise ConfigError(f"{source}: [{name}] has unknown key {unknown[0]!r}; allowed: {', '.join(sorted(defaults))}")
+
+    def where(self, key: str) -> str:
+        return f"{self.source}: [{self.name}] {key}"
+
+    def raw(self, key: str) -> Any:
+        return self.table.get(key, self.defaults[key])
+
+    def number(self, key: str, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False) -> float:
+        v = self.raw(key)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"{self.where(key)}: expected a number, got {v!r}")
+        if v < lo or v > hi or (lo_open and v == lo):
+            lo_txt = f"> {lo}" if lo_open else f">= {lo}"
+            raise ConfigError(f"{self.where(key)}: {v} is out of range; allowed {lo_txt} and <= {hi}")
+        return float(v)
+
+    def integer(self, key: str, lo: int, hi: int) -> int:
+        v = self.raw(key)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            raise ConfigError(f"{self.where(key)}: expected an integer in [{lo}, {hi}], got {v!r}")
+        return v
+
+    def text(self, key: str, choices: tuple[str, ...] | None = None) -> str:
+        v = self.raw(key)
+        if not isinstance(v, str):
+            raise ConfigError(f"{self.where(key)}: expected a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise ConfigError(f"{self.where(key)}: {v!r} is not allowed; use one of {', '.join(map(repr, choices))}")
+        return v
+
+    def vector(self, key: str, n: int, lo: float = -math.inf, hi: float = math.inf) -> tuple[float, ...]:
+        v = self.raw(key)
+        ok = isinstance(v, list) and len(v) == n and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        if not ok:
+            raise ConfigError(f"{self.where(key)}: expected a list of {n} numbers, got {v!r}")
+        if any(x < lo or x > hi for x in v):
+            raise ConfigError(f"{self.where(key)}: {v} has a value outside [{lo}, {hi}]")
+        return tuple(float(x) for x in v)
+
+    def interval(self, key: str) -> tuple[float, float]:
+        lo, hi = self.vector(key, 2)
+        if not lo < hi:
+            raise ConfigError(f"{self.where(key)}: expected [min, max] with min < max, got {[lo, hi]}")
+        return lo, hi
+
+
+def _defaults() -> dict:
+    text = resources.files("gripsense").joinpath("data/cell.example.toml").read_text()
+    return tomllib.loads(text)
+
+
+def _section(source: str, data: dict, defaults: dict, name: str) -> _Section:
+    return _Section(source, name, data.get(name, {}), defaults[name])
+
+
+def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None) -> CellConfig:
+    """Validate a parsed cell table (as from tomllib) into a CellConfig."""
+    defaults = _defaults()
+    unknown = sorted(set(data) - set(defaults))
+    if unknown:
+        raise ConfigError(f"{source}: unknown section [{unknown[0]}]; allowed: {', '.join(sorted(defaults))}")
+    sec = lambda name: _section(source, data, defaults, name)  # noqa: E731
+
+    s = sec("arm")
+    arm = ArmConfig(
+        driver=s.text("driver", ("sim", "xarm")), address=s.text("address"),
+        speed_m_s=s.number("speed_m_s", 0.0, 0.5, lo_open=True),
+        accel_m_s2=s.number("accel_m_s2", 0.0, 10.0, lo_open=True),
+        joint_speed_deg_s=s.number("joint_speed_deg_s", 0.0, 180.0, lo_open=True),
+        joint_accel_deg_s2=s.number("joint_accel_deg_s2", 0.0, 1145.0, lo_open=True),
+        initial_joints_deg=s.vector("initial_joints_deg", 6, -360.0, 360.0))
+    if arm.driver == "xarm" and not arm.address.strip():
+        raise ConfigError(f"{s.where('address')}: driver 'xarm' needs the controller's IP address")
+
+    tools_table = data.get("tools", defaults["tools"])
+    if not isinstance(tools_table, dict) or not tools_table:
+        raise ConfigError(f"{source}: [tools] must define at least one tool table such as [tools.parallel]")
+    tool_defaults = defaults["tools"]["parallel"]
+    tools = {}
+    for name, table in tools_table.items():
+        t = _Section(source, f"tools.{name}", table, tool_defaults)
+        tools[name] = ToolConfig(
+            name=name, tcp_offset_m=t.vector("tcp_offset_m", 3, -0.5, 0.5),
+            tcp_rpy_deg=t.vector("tcp_rpy_deg", 3, -360.0, 360.0),
+            mass_kg=t.number("mass_kg", 0.0, 1.0), center_of_gravity_m=t.vector("center_of_gravity_m", 3, -0.5, 0.5))
+
+    s = sec("workspace")
+    workspace = WorkspaceConfig(x_m=s.interval("x_m"), y_m=s.interval("y_m"), z_m=s.interval("z_m"),
+                                table_clearance_m=s.number("table_clearance_m", 0.0, 0.2),
+                                flange_clearance_m=s.number("flange_clearance_m", 0.0, 0.3))
+    if workspace.z_m[0] < 0.0:
+        raise ConfigError(f"{s.where('z_m')}: the minimum {workspace.z_m[0]} is below the table (z = 0); use >= 0")
+
+    s = sec("pick_area")
+    pick_area = Box(x_m=s.interval("x_m"), y_m=s.interval("y_m"))
+    for key, (lo, hi), (wlo, whi) in (("x_m", pick_area.x_m, workspace.x_m), ("y_m", pick_area.y_m, workspace.y_m)):
+        if lo < wlo or hi > whi:
+            raise ConfigError(f"{s.where(key)}: {[lo, hi]} reaches outside the workspace {[wlo, whi]}; shrink it or widen [workspace] {key}")
+
+    s = sec("place")
+    place = PlaceConfig(position_m=s.vector("position_m", 3), release_clearance_m=s.number("release_clearance_m", 0.0, 0.1))
+    if not Box(workspace.x_m, workspace.y_m).contains(place.position_m[:2] + (0.0,)):
+        raise ConfigError(f"{s.where('position_m')}: {list(place.position_m)} is outside the workspace box")
+
+    s = sec("motion")
+    motion = MotionConfig(
+        waypoint_height_m=s.number("waypoint_height_m", 0.0, 0.5), pregrasp_offset_m=s.number("pregrasp_offset_m", 0.0, 0.3),
+        lift_height_m=s.number("lift_height_m", 0.0, 0.4), transfer_height_m=s.number("transfer_height_m", 0.0, 0.5),
+        retreat_offset_m=s.number("retreat_offset_m", 0.0, 0.3),
+        slow_speed_m_s=s.number("slow_speed_m_s", 0.0, 0.5, lo_open=True),
+        segment_step_m=s.number("segment_step_m", 0.001, 0.1))
+
+    s = sec("vacuum")
+    vacuum = VacuumConfig(approach_speed_m_s=s.number("approach_speed_m_s", 0.0, 0.1, lo_open=True),
+                          approach_start_m=s.number("approach_start_m", 0.0, 0.3),
+                          max_extra_depth_m=s.number("max_extra_depth_m", 0.0, 0.1),
+                          poll_s=s.number("poll_s", 0.001, 1.0), seal_kpa=s.number("seal_kpa", -100.0, 0.0))
+
+    s = sec("camera")
+    camera = CameraConfig(driver=s.text("driver", ("sim", "realsense")), serial=s.text("serial"),
+                          width=s.integer("width", 16, 4096), height=s.integer("height", 16, 4096), fps=s.integer("fps", 1, 120))
+
+    s = sec("gripper")
+    gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"))
+    if gripper.driver == "serial" and not gripper.port:
+        raise ConfigError(f"{s.where('port')}: driver 'serial' needs the gripper board's serial port, e.g. '/dev/ttyACM0'")
+
+    s = sec("calibration")
+    base = base_dir or Path.cwd()
+    paths = {}
+    for key in ("hand_eye", "fsr", "servo"):
+        text = s.text(key)
+        paths[key] = (base / text) if text else None
+    calibration = CalibrationFiles(**paths)
+
+    s = sec("thresholds")
+    thresholds = ThresholdsConfig(contact_threshold_n=s.number("contact_threshold_n", 0.0, 20.0, lo_open=True),
+                                  slip_threshold=s.number("slip_threshold", 0.0, 1.0, lo_open=True),
+                                  suction_diameter_m=s.number("suction_diameter_m", 0.0, 0.2, lo_open=True),
+                                  suction_safety_factor=s.number("suction_safety_factor", 1.0, 10.0))
+
+    return CellConfig(arm=arm, tools=tools, workspace=workspace, pick_area=pick_area, place=place, motion=motion,
+                      vacuum=vacuum, camera=camera, gripper=gripper, calibration=calibration,
+                      thresholds=thresholds, source=source)
+
+
+def load_cell(path: str | Path | None = None) -> CellConfig:
+    """Load and validate a cell file; None loads the packaged example (simulated arm and camera)."""
+    if path is None:
+        return parse_cell(_defaults(), source="cell.example.toml",
+                          base_dir=Path(str(resources.files("gripsense").joinpath("data"))))
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: cell file not found; copy gripsense/data/cell.example.toml "
+                          "(`gripsense config example > cell.toml`) and edit it") from None
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the cell file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+    return parse_cell(data, source=str(p), base_dir=p.resolve().parent)
+
+
+def example_cell_text() -> str:
+    return resources.files("gripsense").joinpath("data/cell.example.toml").read_text()
+
+
+def config_summary(cell: CellConfig) -> dict:
+    """The cell as plain JSON-able data (for `gripsense config check --json`)."""
+    def plain(v):
+        if hasattr(v, "__dataclass_fields__"):
+            return {f.name: plain(getattr(v, f.name)) for f in fields(v)}
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, (tuple, list)):
+            return [plain(x) for x in v]
+        if isinstance(v, Path):
+            return str(v)
+        return v
+    return plain(cell)

@@ -1,0 +1,109 @@
+"""Run a checked PickPlan on an Arm, calling the gripper at the grasp and the release.
+
+The gripper is passed in as callables so that the same code drives the firmware link, the
+emulator, or a test double: `grasp()` closes the parallel jaw until contact (returns False if
+nothing was gripped), `release()` opens it; for the vacuum tool the pump is the arm's and the
+seal comes from `seal_seen()`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gripsense.arm.interface import Arm
+from gripsense.arm.pose import Pose
+from gripsense.motion.planner import PickPlan, PlanError, _check_line
+from gripsense.motion.vacuum import VacuumApproachResult, vacuum_approach
+
+
+@dataclass
+class ExecutionReport:
+    outcome: str = "not started"     # "placed", "no grasp", "no seal"
+    reached: list[tuple[str, float, Pose]] = field(default_factory=list)   # (step, arm time s, TCP pose)
+    vacuum: VacuumApproachResult | None = None
+
+    def to_dict(self) -> dict:
+        return {"outcome": self.outcome,
+                "reached": [{"step": n, "t_s": t, **p.to_dict()} for n, t, p in self.reached],
+                "vacuum": self.vacuum.to_dict() if self.vacuum else None}
+
+
+def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | None = None,
+                 release: Callable[[], None] | None = None, seal_seen: Callable[[], bool] | None = None,
+                 progress: Callable[[str], None] | None = None) -> ExecutionReport:
+    """Execute `plan` step by step. Without a grip (or seal) the arm backs off to the pre-grasp
+    and returns to the initial pose, and the report says why."""
+    report = ExecutionReport()
+    arm.select_tool(plan.tool)
+    say = progress or (lambda _msg: None)
+
+    def reached(name):
+        report.reached.append((name, arm.time_s(), arm.get_pose()))
+        say(f"{name}: reached")
+
+    steps = list(plan.steps)
+    i = 0
+    while i < len(steps):
+        step = steps[i]
+        if step.motion == "joint":
+            arm.move_joints(step.joints_rad)
+        elif step.motion == "until_seal":
+            if seal_seen is None:
+                raise PlanError("pick plan: the vacuum approach needs seal_seen (the firmware's seal event)", step.name)
+            # Fast to where the slow descent starts (if the pre-grasp is further out), then slowly.
+            approach = plan.grasp.axis(2)
+            slow_start = plan.grasp.translated(-approach * cell.vacuum.approach_start_m)
+            if (slow_start.position_m - arm.get_pose().position_m) @ approach > 0:
+                arm.move_linear(slow_start, steps[i - 1].speed_m_s)
+            report.vacuum = vacuum_approach(arm, step.pose, seal_seen, cell.vacuum)
+            if not report.vacuum.sealed:
+                arm.set_vacuum(False)
+                report.outcome = "no seal"
+                _back_out(arm, plan, reached)
+                return report
+            # Lift from where the cup actually stopped, re-checked because it is a new pose.
+            lift = steps[i + 1]
+            stop = report.vacuum.stop_pose
+            new_lift = stop.translated(lift.pose.position_m - plan.grasp.position_m)
+            _check_line(lift.name, stop, new_lift, arm.get_joints(), arm.tool.tcp_pose(), cell)
+            steps[i + 1] = type(lift)(lift.name, new_lift, lift.joints_rad, lift.motion, lift.speed_m_s)
+        else:
+            arm.move_linear(step.pose, step.speed_m_s)
+        reached(step.name)
+        if step.name == "grasp" and plan.tool != "vacuum":
+            if grasp is not None and not grasp():
+                report.outcome = "no grasp"
+                if release is not None:
+                    release()
+                _back_out(arm, plan, reached)
+                return report
+        if step.name == "place":
+            if plan.tool == "vacuum":
+                arm.set_vacuum(False)
+            elif release is not None:
+                release()
+        i += 1
+    report.outcome = "placed"
+    return report
+
+
+def _back_out(arm: Arm, plan: PickPlan, reached) -> None:
+    pre = plan.step("pre-grasp")
+    arm.move_linear(pre.pose, pre.speed_m_s)
+    reached("pre-grasp")
+    arm.move_joints(plan.steps[0].joints_rad)
+    reached("initial")
+
+
+def plan_duration_estimate_s(plan: PickPlan, accel_m_s2: float) -> float:
+    """Lower bound of the motion time of the straight segments (for progress displays)."""
+    from gripsense.arm.profile import trapezoid_duration
+    total = 0.0
+    for a, b in zip(plan.steps, plan.steps[1:]):
+        if b.motion != "joint":
+            total += trapezoid_duration(float(np.linalg.norm(b.pose.position_m - a.pose.position_m)),
+                                        b.speed_m_s, accel_m_s2)
+    return total

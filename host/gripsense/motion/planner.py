@@ -1,0 +1,200 @@
+"""Pick planning: the paper's sequence of named poses, every pose and segment checked before anything moves.
+
+initial -> waypoint -> pre-grasp -> grasp -> lift -> transfer -> place -> retreat -> initial.
+Straight-line segments (orientation slerped) except the first and last, which are joint moves
+from and to the initial joints. Each pose passes the workspace box and table clearances
+(gripsense.arm.safety), IK within the joint limits (seeded from the previous pose so the arm
+keeps one configuration), and every segment is checked at `segment_step_m` along its length.
+A plan that fails raises PlanError naming the pose and the reason.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from gripsense.arm import kinematics
+from gripsense.arm.errors import UnsafeMotionError
+from gripsense.arm.pose import Pose
+from gripsense.arm.safety import pose_violation
+from gripsense.config.cell import CellConfig
+
+# A joint moving more than this between two checks of a straight segment means the line
+# crosses a singularity or a configuration change; the controller would refuse or flail.
+MAX_JOINT_STEP_RAD = np.radians(20.0)
+# Joint moves (first and last segment) are checked at this joint spacing.
+JOINT_CHECK_STEP_RAD = np.radians(2.0)
+# Straight segments are checked at least this often in orientation change.
+ROTATION_CHECK_STEP_RAD = np.radians(3.0)
+
+
+class PlanError(UnsafeMotionError):
+    """The plan is unsafe or unreachable; `pose` names the offending step."""
+
+    def __init__(self, message: str, pose: str):
+        super().__init__(message)
+        self.pose = pose
+
+
+@dataclass(frozen=True)
+class PlanStep:
+    """Go to `pose` (TCP, base frame) by `motion`: "joint" (joint-interpolated to `joints_rad`),
+    "linear" (straight line), or "until_seal" (straight line at the vacuum approach speed,
+    stopping as soon as the seal is seen; `pose` is then the deepest allowed point)."""
+
+    name: str
+    pose: Pose
+    joints_rad: np.ndarray
+    motion: str
+    speed_m_s: float
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "motion": self.motion, "speed_m_s": self.speed_m_s,
+                "joints_deg": [round(float(v), 4) for v in np.degrees(self.joints_rad)], **self.pose.to_dict()}
+
+
+@dataclass(frozen=True)
+class PickPlan:
+    tool: str
+    steps: list[PlanStep]
+    grasp: Pose
+    checked_poses: int = 0
+    notes: list[str] = field(default_factory=list)
+
+    def step(self, name: str) -> PlanStep:
+        for s in self.steps:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    @property
+    def names(self) -> list[str]:
+        return [s.name for s in self.steps]
+
+    def to_dict(self) -> dict:
+        return {"tool": self.tool, "checked_poses": self.checked_poses, "grasp": self.grasp.to_dict(),
+                "steps": [s.to_dict() for s in self.steps], "notes": self.notes}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+
+def _ik(pose: Pose, tcp: Pose, seed, name: str) -> np.ndarray:
+    try:
+        return kinematics.inverse_kinematics(pose, tcp, seed_rad=seed).joints_rad
+    except kinematics.UnreachableError as exc:
+        raise PlanError(f"pick plan: pose {name!r} cannot be reached: {exc}", name) from None
+
+
+def _check_pose(name: str, pose: Pose, tcp: Pose, cell: CellConfig, where: str = "") -> None:
+    why = pose_violation(pose, pose @ tcp.inverse(), cell.workspace)
+    if why:
+        raise PlanError(f"pick plan: pose {name!r}{where} {pose!r} is unsafe: {why}; "
+                        "move the object inside the pick area or adjust [workspace]/[motion] in the cell file", name)
+
+
+def _check_line(name: str, start: Pose, end: Pose, q_start: np.ndarray, tcp: Pose, cell: CellConfig) -> tuple[np.ndarray, int]:
+    """Follow the straight segment to pose `name`; returns the joints at its end and the checks made."""
+    length, angle = start.distance_to(end)
+    steps = max(1, int(np.ceil(max(length / cell.motion.segment_step_m, angle / ROTATION_CHECK_STEP_RAD))))
+    slerp = Slerp([0.0, 1.0], Rotation.concatenate([start.rotation, end.rotation]))
+    q = q_start
+    for i, s in enumerate(np.linspace(0.0, 1.0, steps + 1)[1:], start=1):
+        p = Pose(start.position_m + s * (end.position_m - start.position_m), slerp([s])[0])
+        _check_pose(name, p, tcp, cell, where=f" (segment, {s:.0%} of the way)")
+        q_next = _ik(p, tcp, q, name)
+        if np.max(np.abs(q_next - q)) > MAX_JOINT_STEP_RAD:
+            raise PlanError(f"pick plan: the straight segment to {name!r} crosses a singularity at {s:.0%} of the way "
+                            f"({p!r}); the arm would have to reconfigure; change the grasp orientation", name)
+        q = q_next
+    return q, steps
+
+
+def _check_joint_move(name: str, q_from: np.ndarray, q_to: np.ndarray, tcp: Pose, cell: CellConfig) -> int:
+    steps = max(1, int(np.ceil(np.max(np.abs(q_to - q_from)) / JOINT_CHECK_STEP_RAD)))
+    for s in np.linspace(0.0, 1.0, steps + 1):
+        flange = kinematics.forward_kinematics(q_from + s * (q_to - q_from))
+        why = pose_violation(flange @ tcp, flange, cell.workspace)
+        if why:
+            raise PlanError(f"pick plan: the joint move to {name!r} is unsafe at {s:.0%} of the way: {why}", name)
+    return steps + 1
+
+
+def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
+              object_base_z_m: float = 0.0, start_joints_rad=None) -> PickPlan:
+    """Plan a pick of an object grasped at `grasp` (TCP pose of `tool`, base frame) and its placing.
+
+    `grasp`: for the parallel jaw the TCP between the fingertips at the grasp; for the vacuum
+    cup the estimated contact point on the surface with the cup's axis (tool z) along the
+    approach. `place_position_m` (default: [place] of the cell) is where the object's base
+    goes; `object_base_z_m` is the height of the object's base now (the table: 0), so the
+    object is set down at the same height above its base. The tool keeps the grasp
+    orientation from the waypoint to the retreat. Raises PlanError naming the failing pose.
+    """
+    tool_cfg = cell.tool(tool)
+    tcp = tool_cfg.tcp_pose()
+    m = cell.motion
+    notes: list[str] = []
+
+    if not cell.pick_area.contains(grasp.position_m[:2].tolist() + [0.0]):
+        why = cell.pick_area.violation(grasp.position_m[:2].tolist() + [0.0])
+        raise PlanError(f"pick plan: pose 'grasp' {grasp!r} is outside the pick area ({why}); "
+                        "place the object inside [pick_area] of the cell file", "grasp")
+    approach = grasp.axis(2)  # the tool's z axis: from the flange towards the object
+    if approach[2] > -0.2:
+        raise PlanError(f"pick plan: pose 'grasp' approaches along {np.round(approach, 3).tolist()}, which is not "
+                        "downwards (tool z must point at least 11.5 deg below the horizontal); the arm would "
+                        "sweep the table", "grasp")
+
+    place_xyz = np.asarray(cell.place.position_m if place_position_m is None else place_position_m, dtype=float)
+    grasp_height = grasp.position_m[2] - object_base_z_m  # TCP height above the object's base
+    place_pose = Pose(place_xyz + [0.0, 0.0, grasp_height + cell.place.release_clearance_m], grasp.rotation)
+
+    pregrasp = grasp.translated(-approach * m.pregrasp_offset_m)
+    waypoint = Pose(np.array([pregrasp.position_m[0], pregrasp.position_m[1],
+                              max(m.waypoint_height_m, pregrasp.position_m[2])]), grasp.rotation)
+    lift = grasp.translated([0.0, 0.0, m.lift_height_m])
+    carry_z = max(m.transfer_height_m, lift.position_m[2], place_pose.position_m[2] + m.lift_height_m)
+    transfer = Pose(np.array([place_pose.position_m[0], place_pose.position_m[1], carry_z]), grasp.rotation)
+    retreat = place_pose.translated(-place_pose.axis(2) * m.retreat_offset_m)
+    if tool == "vacuum":
+        # Descend past the estimated surface by at most max_extra_depth_m, never below the table clearance.
+        depth = min(cell.vacuum.max_extra_depth_m,
+                    max(0.0, (grasp.position_m[2] - cell.workspace.table_clearance_m) / -approach[2]))
+        grasp_step = ("grasp", grasp.translated(approach * depth), "until_seal", cell.vacuum.approach_speed_m_s)
+        notes.append(f"vacuum: the approach slows {cell.vacuum.approach_start_m * 1000:.0f} mm before the estimated "
+                     f"surface and stops at the seal, at most {depth * 1000:.1f} mm past it; "
+                     "'lift' is then taken from where it stopped")
+    else:
+        grasp_step = ("grasp", grasp, "linear", m.slow_speed_m_s)
+
+    initial_q = np.radians(cell.arm.initial_joints_deg) if start_joints_rad is None else np.asarray(start_joints_rad, float)
+    bad = kinematics.joint_limit_violations(initial_q)
+    if bad:
+        raise PlanError(f"pick plan: pose 'initial' has joints out of limits: {'; '.join(bad)}", "initial")
+    initial = kinematics.forward_kinematics(initial_q, tcp)
+    _check_pose("initial", initial, tcp, cell)
+
+    sequence = [("waypoint", waypoint, "linear", cell.arm.speed_m_s),
+                ("pre-grasp", pregrasp, "linear", cell.arm.speed_m_s),
+                grasp_step,
+                ("lift", lift, "linear", m.slow_speed_m_s),
+                ("transfer", transfer, "linear", cell.arm.speed_m_s),
+                ("place", place_pose, "linear", m.slow_speed_m_s),
+                ("retreat", retreat, "linear", m.slow_speed_m_s)]
+    steps = [PlanStep("initial", initial, initial_q, "joint", 0.0)]
+    checked = 1
+    for name, pose, motion, speed in sequence:
+        _check_pose(name, pose, tcp, cell)
+        q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
+        checked += n
+        steps.append(PlanStep(name, pose, q, motion, speed))
+        if name == "grasp" and motion == "until_seal":
+            # The lift may start anywhere between the surface and the deepest point: check from the surface too.
+            _check_pose("lift", grasp, tcp, cell)
+    checked += _check_joint_move("initial", steps[-1].joints_rad, initial_q, tcp, cell)
+    steps.append(PlanStep("initial", initial, initial_q, "joint", 0.0))
+    return PickPlan(tool=tool, steps=steps, grasp=grasp, checked_poses=checked, notes=notes)

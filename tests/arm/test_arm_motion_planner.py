@@ -1,0 +1,170 @@
+"""Pick planning and execution: the paper's sequence, refusals that name the pose, the vacuum approach."""
+
+import copy
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gripsense.arm import Pose
+from gripsense.arm.sim import SimulatedLite6
+from gripsense.config import example_cell_text, load_cell, parse_cell
+from gripsense.motion import PlanError, execute_plan, plan_pick, vacuum_approach
+
+CELL = load_cell()
+SEQUENCE = ["initial", "waypoint", "pre-grasp", "grasp", "lift", "transfer", "place", "retreat", "initial"]
+
+
+def _cell(**overrides):
+    data = tomllib.loads(example_cell_text())
+    data = copy.deepcopy(data)
+    for dotted, value in overrides.items():
+        section, key = dotted.split(".")
+        data[section][key] = value
+    return parse_cell(data)
+
+
+class VacuumCupPressure:
+    """Our own pressure source: gauge pressure at the cup from how far its lip is pressed onto a
+    flat surface at `surface_z_m` (a stand-in for the firmware's XGZP6847 reading)."""
+
+    def __init__(self, arm, surface_z_m, seal_compression_m=0.002, sealed_kpa=-75.0, open_kpa=-3.0):
+        self.arm, self.surface_z_m = arm, surface_z_m
+        self.seal_compression_m, self.sealed_kpa, self.open_kpa = seal_compression_m, sealed_kpa, open_kpa
+        self.readings = []
+
+    def kpa(self):
+        pressed = self.surface_z_m - self.arm.get_pose().position_m[2]
+        value = self.open_kpa if not self.arm.get_vacuum() else (
+            self.sealed_kpa if pressed >= self.seal_compression_m else self.open_kpa)
+        self.readings.append(value)
+        return value
+
+    def seal_seen(self):
+        return self.kpa() <= CELL.vacuum.seal_kpa
+
+
+def test_parallel_plan_has_the_papers_sequence_and_geometry():
+    grasp = Pose.from_rpy_deg([0.28, 0.05, 0.03], [180, 0, 20])
+    plan = plan_pick(grasp, "parallel", CELL)
+    assert plan.names == SEQUENCE
+    pre = plan.step("pre-grasp").pose
+    # Pre-grasp stands off along the tool's approach axis (tool z, pointing down here).
+    np.testing.assert_allclose(pre.position_m, grasp.position_m + [0, 0, CELL.motion.pregrasp_offset_m], atol=1e-12)
+    np.testing.assert_allclose(plan.step("lift").pose.position_m, grasp.position_m + [0, 0, CELL.motion.lift_height_m])
+    place = plan.step("place").pose
+    np.testing.assert_allclose(place.position_m[:2], CELL.place.position_m[:2])
+    assert place.position_m[2] == pytest.approx(0.03 + CELL.place.release_clearance_m)
+    for s in plan.steps[1:-1]:
+        assert s.pose.distance_to(grasp)[1] < 1e-9  # the tool keeps the grasp orientation after the waypoint
+    assert plan.checked_poses > 50
+
+
+def test_tilted_grasp_pregrasp_lies_on_the_approach_axis():
+    grasp = Pose.from_rpy_deg([0.27, -0.05, 0.05], [165, 10, 0])
+    plan = plan_pick(grasp, "parallel", CELL)
+    off = plan.step("pre-grasp").pose.position_m - grasp.position_m
+    np.testing.assert_allclose(off, -grasp.axis(2) * CELL.motion.pregrasp_offset_m, atol=1e-12)
+
+
+@pytest.mark.parametrize("grasp, tool, cell, pose, reason", [
+    (Pose.from_rpy_deg([0.40, 0.0, 0.03], [180, 0, 0]), "parallel", CELL, "grasp", "outside the pick area"),
+    (Pose.from_rpy_deg([0.28, 0.0, 0.002], [180, 0, 0]), "parallel", CELL, "grasp", "closer to the table"),
+    (Pose.from_rpy_deg([0.28, 0.0, 0.03], [90, 0, 0]), "parallel", CELL, "grasp", "not downwards"),
+    (Pose.from_rpy_deg([0.28, 0.0, 0.03], [180, 0, 0]), "parallel", _cell(**{"motion.transfer_height_m": 0.48}),
+     "transfer", "above the maximum 0.450"),
+    (Pose.from_rpy_deg([0.28, 0.0, 0.03], [180, 0, 0]), "vacuum",
+     _cell(**{"workspace.x_m": [-0.8, 0.8], "workspace.y_m": [-0.8, 0.8], "place.position_m": [0.05, 0.6, 0.0]}),
+     "transfer", "cannot be reached"),
+])
+def test_planner_refuses_unsafe_or_unreachable_plans_naming_the_pose(grasp, tool, cell, pose, reason):
+    with pytest.raises(PlanError, match=reason) as info:
+        plan_pick(grasp, tool, cell)
+    assert info.value.pose == pose
+    assert f"'{pose}'" in str(info.value)
+
+
+def test_unknown_tool_is_a_config_error():
+    with pytest.raises(Exception, match="no tool 'gripper2'"):
+        plan_pick(Pose.from_rpy_deg([0.28, 0.0, 0.03], [180, 0, 0]), "gripper2", CELL)
+
+
+def test_parallel_execution_calls_the_gripper_and_returns_home():
+    grasp = Pose.from_rpy_deg([0.25, -0.08, 0.04], [180, 0, -30])
+    plan = plan_pick(grasp, "parallel", CELL)
+    arm = SimulatedLite6.from_cell(CELL)
+    events = []
+    with arm:
+        report = execute_plan(arm, plan, CELL, grasp=lambda: events.append(("grasp", arm.get_pose())) or True,
+                              release=lambda: events.append(("release", arm.get_pose())))
+    assert report.outcome == "placed"
+    assert [n for n, _, _ in report.reached] == SEQUENCE
+    assert [e for e, _ in events] == ["grasp", "release"]
+    assert max(events[0][1].distance_to(grasp)) < 1e-4
+    assert max(events[1][1].distance_to(plan.step("place").pose)) < 1e-4
+    times = [t for _, t, _ in report.reached]
+    assert all(b > a for a, b in zip(times, times[1:]))
+
+
+def test_no_grip_backs_out_to_initial():
+    plan = plan_pick(Pose.from_rpy_deg([0.28, 0.0, 0.03], [180, 0, 0]), "parallel", CELL)
+    arm = SimulatedLite6.from_cell(CELL)
+    with arm:
+        report = execute_plan(arm, plan, CELL, grasp=lambda: False, release=lambda: None)
+        assert report.outcome == "no grasp"
+        assert [n for n, _, _ in report.reached][-2:] == ["pre-grasp", "initial"]
+        np.testing.assert_allclose(arm.get_joints(), plan.steps[0].joints_rad, atol=1e-12)
+
+
+def test_vacuum_approach_stops_at_the_seal():
+    surface_z = 0.045
+    arm = SimulatedLite6.from_cell(CELL)
+    with arm:
+        arm.select_tool("vacuum")
+        arm.move_linear(Pose.from_rpy_deg([0.3, 0.0, surface_z + 0.05], [180, 0, 0]))
+        cup = VacuumCupPressure(arm, surface_z)
+        deepest = Pose.from_rpy_deg([0.3, 0.0, surface_z - CELL.vacuum.max_extra_depth_m], [180, 0, 0])
+        result = vacuum_approach(arm, deepest, cup.seal_seen, CELL.vacuum)
+    assert result.sealed
+    z = result.stop_pose.position_m[2]
+    step = CELL.vacuum.approach_speed_m_s * CELL.vacuum.poll_s
+    # Stopped within one poll of travel after the lip was pressed 2 mm.
+    assert surface_z - 0.002 - step - 1e-9 <= z <= surface_z - 0.002 + 1e-9
+    assert result.depth_m == pytest.approx(0.05 + surface_z - z, abs=1e-6)
+    assert cup.readings[-1] <= -60.0 and min(cup.readings[:-1]) > -60.0
+
+
+@settings(max_examples=6)
+@given(st.floats(0.21, 0.34), st.floats(-0.11, 0.11), st.floats(0.01, 0.06), st.floats(-90, 90))
+def test_vacuum_pick_executes_inside_the_workspace(x, y, top_z, yaw):
+    grasp = Pose.from_rpy_deg([x, y, top_z], [180, 0, yaw])
+    plan = plan_pick(grasp, "vacuum", CELL)
+    arm = SimulatedLite6.from_cell(CELL)
+    with arm:
+        cup = VacuumCupPressure(arm, top_z)
+        report = execute_plan(arm, plan, CELL, seal_seen=cup.seal_seen)
+        assert report.outcome == "placed"
+        assert report.vacuum.sealed and not arm.get_vacuum()
+    lift = [p for n, _, p in report.reached if n == "lift"][0]
+    np.testing.assert_allclose(lift.position_m, report.vacuum.stop_pose.position_m + [0, 0, CELL.motion.lift_height_m],
+                               atol=1e-4)
+    ws = CELL.workspace
+    for s in arm.trajectory:
+        tcp = arm.tools[s.tool].tcp_pose()
+        assert ws.violation(s.tcp.position_m, tol_m=1e-6) is None
+        assert ws.violation((s.tcp @ tcp.inverse()).position_m, tol_m=1e-6) is None
+
+
+def test_vacuum_without_seal_stops_at_max_depth_and_backs_out():
+    grasp = Pose.from_rpy_deg([0.28, 0.0, 0.04], [180, 0, 0])
+    plan = plan_pick(grasp, "vacuum", CELL)
+    arm = SimulatedLite6.from_cell(CELL)
+    with arm:
+        cup = VacuumCupPressure(arm, surface_z_m=0.0)  # the object is not where perception said
+        report = execute_plan(arm, plan, CELL, seal_seen=cup.seal_seen)
+        assert report.outcome == "no seal"
+        assert not arm.get_vacuum()
+        assert report.vacuum.stop_pose.position_m[2] == pytest.approx(0.04 - CELL.vacuum.max_extra_depth_m, abs=1e-6)
+        np.testing.assert_allclose(arm.get_joints(), plan.steps[0].joints_rad, atol=1e-12)

@@ -1,0 +1,159 @@
+"""The real-arm adapter against the real XArmAPI: do_not_open and a closed loopback port give clear errors, no hang."""
+
+import contextlib
+import io
+import socket
+
+import numpy as np
+import pytest
+
+from gripsense.arm import ArmError, Pose, UnsafeMotionError
+from gripsense.arm.errors import controller_error_text
+from gripsense.arm.xarm_lite6 import XArmLite6
+from gripsense.config import load_cell, parse_cell
+from gripsense.errors import HardwareError
+
+with contextlib.redirect_stdout(io.StringIO()):
+    from xarm.wrapper import XArmAPI
+
+CELL = load_cell()
+LOOPBACK = parse_cell({"arm": {"driver": "xarm", "address": "127.0.0.1"}})
+
+
+def _closed_port(port):
+    with socket.socket() as s:
+        s.settimeout(0.5)
+        return s.connect_ex(("127.0.0.1", port)) != 0
+
+
+def test_closed_loopback_port_is_a_clear_hardware_error():
+    assert _closed_port(502), "something listens on 127.0.0.1:502; this test needs it closed"
+    before = socket.getdefaulttimeout()
+    arm = XArmLite6.from_cell(LOOPBACK)
+    with pytest.raises(HardwareError, match=r"cannot reach the Lite 6 controller at 127\.0\.0\.1 .*\[arm\] address"):
+        arm.connect()
+    # The SDK's process-wide socket timeout does not leak into the rest of gripsense.
+    assert socket.getdefaulttimeout() == before
+
+
+def test_context_manager_on_an_unreachable_controller_raises_and_closes():
+    with pytest.raises(ArmError) as info:
+        with XArmLite6.from_cell(LOOPBACK):
+            pass
+    assert info.value.code == -1
+
+
+def test_unopened_api_turns_code_minus_one_into_not_connected():
+    api = XArmAPI("127.0.0.1", do_not_open=True)
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    with pytest.raises(ArmError, match=r"get_position failed with code -1 \(not connected to the controller\)") as info:
+        arm.get_pose()
+    assert info.value.code == -1
+    with pytest.raises(ArmError, match="set_vacuum_gripper failed with code -1"):
+        arm.set_vacuum(True)
+    with pytest.raises(ArmError, match="get_servo_angle failed with code -1"):
+        arm.get_joints()
+    arm.stop()  # never raises, even unconnected
+
+
+def test_unsafe_targets_are_refused_before_the_sdk_is_called():
+    api = XArmAPI("127.0.0.1", do_not_open=True)
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    # The workspace check needs the current pose; unconnected that is the SDK's -1, so check the
+    # target alone: outside the box the refusal comes from gripsense, not from the controller.
+    with pytest.raises(UnsafeMotionError, match="outside the workspace box"):
+        arm.check_pose(Pose.from_rpy_deg([0.8, 0.0, 0.2], [180, 0, 0]))
+    with pytest.raises(UnsafeMotionError, match="J5 200.0 deg outside"):
+        arm.move_joints(np.radians([0, 0, 30, 0, 200, 0]))
+
+
+def test_controller_error_callback_becomes_a_typed_error_with_its_meaning():
+    api = XArmAPI("127.0.0.1", do_not_open=True)
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    arm._on_error_warn({"error_code": 35, "warn_code": 0})  # as the SDK's report thread calls it
+    with pytest.raises(ArmError, match=r"controller error C35 .*gripsense arm clear") as info:
+        arm.get_pose()
+    assert info.value.controller_error == 35
+
+
+def test_controller_error_texts_come_from_the_sdk_table():
+    assert "joint limit" in controller_error_text(23).lower()
+    assert "kinematics" in controller_error_text(40).lower()
+
+
+def test_tool_selection_sends_mm_and_kg():
+    class RecordingAPI(XArmAPI):
+        """The real XArmAPI, unopened; records the TCP calls gripsense makes."""
+        def __init__(self):
+            super().__init__("127.0.0.1", do_not_open=True)
+            self.calls = []
+
+        def set_tcp_offset(self, offset, **kw):
+            self.calls.append(("offset", list(offset)))
+            return 0
+
+        def set_tcp_load(self, weight, cog, **kw):
+            self.calls.append(("load", weight, list(cog)))
+            return 0
+
+        def set_state(self, state=0):
+            self.calls.append(("state", state))
+            return 0
+
+    api = RecordingAPI()
+    arm = XArmLite6.from_cell(CELL, api=api)
+    arm.select_tool("parallel")
+    assert api.calls[0] == ("offset", [0.0, 0.0, 175.0, 0.0, 0.0, 0.0])
+    assert api.calls[1] == ("load", 0.30, [0.0, 0.0, 60.0])
+    assert api.calls[2] == ("state", 0)  # the controller wants state 0 after a TCP change
+
+
+class _ControllerStandIn(XArmAPI):
+    """The real XArmAPI, unopened, answering the few calls a move makes as an idle controller
+    at a fixed pose would (the controller itself cannot run here)."""
+
+    def __init__(self, pose_xarm):
+        super().__init__("127.0.0.1", do_not_open=True)
+        self.pose_xarm = list(pose_xarm)
+        self.calls = []
+
+    def get_position(self, is_radian=None):
+        return 0, list(self.pose_xarm)
+
+    def set_position(self, *args, **kw):
+        self.calls.append(("set_position", kw))
+        return 0
+
+    def get_state(self):
+        return 0, 1  # moving
+
+    def set_state(self, state=0):
+        self.calls.append(("state", state))
+        return 0
+
+
+def test_ctrl_c_during_an_approach_stops_the_arm():
+    api = _ControllerStandIn([280.0, 0.0, 100.0, 180.0, 0.0, 0.0])
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    polls = []
+
+    def interrupted():
+        polls.append(1)
+        if len(polls) == 2:
+            raise KeyboardInterrupt
+        return False
+
+    with pytest.raises(KeyboardInterrupt):
+        arm.move_linear_until(Pose.from_xarm([280.0, 0.0, 60.0, 180.0, 0.0, 0.0]), 0.01, interrupted, poll_s=0.001)
+    sent = [c for c in api.calls if c[0] == "set_position"][0][1]
+    assert (sent["x"], sent["y"], sent["z"], sent["speed"]) == pytest.approx((280.0, 0.0, 60.0, 10.0))
+    assert api.calls[-1] == ("state", 4)
+
+
+def test_move_linear_sends_mm_degrees_and_mm_per_s():
+    api = _ControllerStandIn([280.0, 0.0, 100.0, 180.0, 0.0, 0.0])
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    arm.move_linear(Pose.from_rpy_deg([0.3, 0.05, 0.08], [180, 0, 45]), speed_m_s=0.1, accel_m_s2=0.5)
+    kw = api.calls[-1][1]
+    assert [kw[k] for k in ("x", "y", "z", "roll", "pitch", "yaw")] == pytest.approx([300, 50, 80, 180, 0, 45])
+    assert (kw["speed"], kw["mvacc"], kw["wait"], kw["radius"]) == (pytest.approx(100.0), pytest.approx(500.0), True, None)
