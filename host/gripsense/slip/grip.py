@@ -1,0 +1,393 @@
+"""The firmware's grip state machine (firmware/BEHAVIOUR.md sections 4-7): the reference the C core mirrors.
+
+`GripCore` is the whole firmware minus the wire: commands in (already decoded), one ADC sample per
+`step()`, events, telemetry and the commanded servo angle out. It is deterministic and does no
+I/O; the emulator wraps it with the protocol (seq, replies, retransmission, schema check) and
+the physics, and the scenario vectors record exactly its inputs and outputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from gripsense.protocol import generated as g
+from gripsense.slip.calibration import FsrCalibration, table_problem
+from gripsense.slip.detector import SlipDetector
+
+GripState, EventKind, Limit, Status = g.GripState, g.EventKind, g.Limit, g.Status
+
+SAMPLE_RATE_HZ = 1000          # one sample per ms: every *_ms parameter is a count of samples
+ADC_CHANNELS = 9               # A0-A7 the FSRs, A8 the vacuum pressure sensor
+ADC_FULL_SCALE = 1023          # an FSR reading this is saturated (FaultCode.sensor_saturated)
+COMPENSATION_RAMP_CDEG = 25    # per sample = 25,000 cdeg/s, below the MG995's ~35,000 (facts.md)
+OPENING_RAMP_CDEG = 30         # per sample = 30,000 cdeg/s while opening
+SERVO_PULSE_MIN_US, SERVO_PULSE_MAX_US = 500, 2500
+CDEG_PER_US = 9                # 500 us = 0 deg, 2500 us = 180 deg
+PRESSURE_MV_MIN, PRESSURE_MV_MAX = 400, 4600   # XGZP6847A outputs 0.5-4.5 V; 0.1 V slack
+INT32_MAX = (1 << 31) - 1
+
+DEFAULT_CONFIG = {name: spec.default for name, spec in g.CONFIG_PARAMS.items()}
+PARAM_NAMES = {spec.id: name for name, spec in g.CONFIG_PARAMS.items()}
+
+
+def config_problem(name: str, value: int) -> str | None:
+    """None if `value` is allowed for parameter `name`, else why not."""
+    spec = g.CONFIG_PARAMS[name]
+    if not spec.min <= value <= spec.max:
+        return f"{name} must lie in [{spec.min}, {spec.max}], got {value}"
+    if name == "telemetry_rate_hz" and value and SAMPLE_RATE_HZ % value:
+        return f"telemetry_rate_hz must divide {SAMPLE_RATE_HZ} (or be 0), got {value}"
+    return None
+
+
+def pulse_us(angle_cdeg: int) -> int:
+    """Servo pulse width for a commanded angle: 500 + round(angle / 9) as (angle + 4) // 9."""
+    return SERVO_PULSE_MIN_US + (angle_cdeg + 4) // CDEG_PER_US
+
+
+def pressure_pa(adc: int) -> tuple[int, int]:
+    """(gauge pressure in Pa, millivolts) of the pressure channel: mv = adc*5000 >> 10, 0.5 V = -100 kPa, 4.5 V = 0."""
+    mv = (adc * 5000) >> 10
+    return (mv - 500) * 25 - 100000, mv
+
+
+@dataclass
+class Event:
+    """One event frame's content; t is the sample index (= time_ms)."""
+
+    t: int
+    index: int
+    kind: EventKind
+    detail: int = 0
+    value: int = 0
+
+    def to_dict(self) -> dict:
+        return {"t": self.t, "index": self.index, "kind": self.kind.name.lower(),
+                "detail": self.detail, "value": self.value}
+
+
+@dataclass
+class Reply:
+    """A command's outcome: ack, nak (status, detail) or a named reply message with fields."""
+
+    name: str
+    fields: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def ack(cls) -> "Reply":
+        return cls("ack")
+
+    @classmethod
+    def nak(cls, status: Status, detail: int = 0) -> "Reply":
+        return cls("nak", {"status": status, "detail": detail})
+
+    def to_dict(self) -> dict:
+        out: dict[str, Any] = {"reply": self.name}
+        if self.name == "nak":
+            out["status"] = Status(self.fields["status"]).name.lower()
+            out["detail"] = self.fields["detail"]
+        return out
+
+
+@dataclass
+class SampleResult:
+    """What one sample produced."""
+
+    t: int
+    forces_mn: list[int]
+    determinant: int | None
+    servo_cdeg: int | None
+    telemetry: dict[str, Any] | None
+    events: list[Event]
+
+
+class GripCore:
+    """The firmware behaviour: state machine, detector, limits, vacuum, host watchdog."""
+
+    def __init__(self, config: dict[str, int] | None = None,
+                 calibration: list[FsrCalibration] | None = None,
+                 pressure_sensor: bool = True, reset_cause: g.ResetCause = g.ResetCause.POWER_ON):
+        self.config = dict(DEFAULT_CONFIG if config is None else config)
+        self.calibration = list(calibration or [FsrCalibration() for _ in range(g.FSR_CHANNELS)])
+        self.pressure_sensor = pressure_sensor
+        self.t = 0
+        self.state = GripState.OPEN
+        self.angle: int | None = None   # commanded servo angle, cdeg; None = not driven since reset
+        self._acc = 0                   # closing ramp accumulator, 1/1000 cdeg
+        self._target = 0                # compensation ramp target, cdeg
+        self._ramp = False
+        self.compensations = 0
+        self._lift_ignore = 0
+        self._holdoff_until = 0
+        self.detector = SlipDetector()
+        self._last_host_t = 0
+        self._host_lost = False
+        self._sealed = False
+        self._pressure_fault = False
+        self.pressure = 0
+        self.forces = [0] * g.FSR_CHANNELS
+        self._event_index = 0
+        self._events: list[Event] = []
+        self.eeprom: dict[str, Any] | None = None
+        self._emit(EventKind.BOOT, int(reset_cause), 0)
+
+    # -- commands -------------------------------------------------------------------------------
+
+    def note_host_frame(self) -> None:
+        """A valid frame from the host arrived: re-arm the host_lost watchdog."""
+        self._last_host_t = self.t
+        self._host_lost = False
+
+    def handle(self, name: str, fields: dict[str, Any]) -> Reply:
+        """Carry out one request (identify and link_stats are the protocol layer's); returns the reply."""
+        handler = getattr(self, f"_cmd_{name}", None)
+        if handler is None:
+            return Reply.nak(Status.UNKNOWN_MESSAGE)
+        return handler(fields)
+
+    def _cmd_heartbeat(self, f):
+        return Reply.ack()
+
+    def _param(self, param) -> str | None:
+        return PARAM_NAMES.get(int(param))
+
+    def _cmd_config_get(self, f):
+        name = self._param(f["param"])
+        if name is None:
+            return Reply.nak(Status.UNKNOWN_PARAM, int(f["param"]) & 0xFF)
+        return Reply("config_value", {"param": int(f["param"]), "value": self.config[name]})
+
+    def _cmd_config_set(self, f):
+        name = self._param(f["param"])
+        if name is None:
+            return Reply.nak(Status.UNKNOWN_PARAM, int(f["param"]) & 0xFF)
+        if config_problem(name, f["value"]) is not None:
+            return Reply.nak(Status.BAD_VALUE, 1)
+        self.config[name] = f["value"]
+        return Reply.ack()
+
+    def _cmd_config_reset(self, f):
+        self.config = dict(DEFAULT_CONFIG)
+        return Reply.ack()
+
+    def _cmd_config_save(self, f):
+        self.eeprom = {"config": dict(self.config), "calibration": list(self.calibration)}
+        return Reply.ack()
+
+    def _cmd_fsr_calibration_get(self, f):
+        ch = f["channel"]
+        if ch >= g.FSR_CHANNELS:
+            return Reply.nak(Status.BAD_VALUE, 0)
+        cal = self.calibration[ch]
+        return Reply("fsr_calibration", {"channel": ch, "adc_counts": list(cal.adc_counts),
+                                         "force_mn": list(cal.force_mn)})
+
+    def _cmd_fsr_calibration_set(self, f):
+        if f["channel"] >= g.FSR_CHANNELS:
+            return Reply.nak(Status.BAD_VALUE, 0)
+        problem = table_problem(f["adc_counts"], f["force_mn"])
+        if problem is not None:
+            return Reply.nak(Status.BAD_VALUE, problem[0])
+        self.calibration[f["channel"]] = FsrCalibration(tuple(f["adc_counts"]), tuple(f["force_mn"]))
+        return Reply.ack()
+
+    def _cmd_grip_close(self, f):
+        if self.state != GripState.OPEN:
+            return Reply.nak(Status.BAD_STATE, int(self.state))
+        if self.angle is None:
+            self.angle = self.config["open_angle_cdeg"]
+        self._acc = self.angle * 1000
+        self.compensations = 0
+        self._lift_ignore = 0
+        self._holdoff_until = 0
+        self._ramp = False
+        self.detector = SlipDetector()
+        self.state = GripState.CLOSING
+        return Reply.ack()
+
+    def _cmd_grip_lift(self, f):
+        if self.state not in (GripState.HOLDING, GripState.COMPENSATING):
+            return Reply.nak(Status.BAD_STATE, int(self.state))
+        self._lift_ignore = self.config["ignore_after_lift"]
+        self._emit(EventKind.LIFTED, 0, self._lift_ignore)
+        return Reply.ack()
+
+    def _cmd_grip_open(self, f):
+        if self.angle is None:
+            self.angle = self.config["open_angle_cdeg"]
+        self._emit(EventKind.RELEASED, 0, self.angle)
+        self._ramp = False
+        self.detector = SlipDetector()
+        self.state = GripState.OPENING
+        return Reply.ack()
+
+    def _cmd_grip_hold(self, f):
+        if self.state == GripState.CLOSING or self.state == GripState.OPENING:
+            self.state = GripState.OPEN
+        elif self.state == GripState.COMPENSATING:
+            self._ramp = False
+            self.state = GripState.HOLDING   # the hold-off timer keeps running
+        return Reply.ack()
+
+    def _cmd_servo_raw(self, f):
+        if self.state != GripState.OPEN:
+            return Reply.nak(Status.BAD_STATE, int(self.state))
+        pulse = f["pulse_us"]
+        if not SERVO_PULSE_MIN_US <= pulse <= SERVO_PULSE_MAX_US:
+            return Reply.nak(Status.BAD_VALUE, 0)
+        self.angle = min((pulse - SERVO_PULSE_MIN_US) * CDEG_PER_US, self.config["max_servo_angle_cdeg"])
+        return Reply.ack()
+
+    # -- samples --------------------------------------------------------------------------------
+
+    def step(self, adc: list[int]) -> SampleResult:
+        """Process one sample of the nine ADC channels (counts 0-1023); then t advances by one."""
+        t = self.t
+        cfg = self.config
+        forces = [self.calibration[i].to_mn(adc[i]) for i in range(g.FSR_CHANNELS)]
+        total = sum(forces)
+        self.forces = forces
+        determinant = None
+
+        if self.state != GripState.FAULT:
+            for ch in range(g.FSR_CHANNELS):
+                if adc[ch] >= ADC_FULL_SCALE:
+                    self._emit(EventKind.FAULT, int(g.FaultCode.SENSOR_SATURATED), ch)
+                    self._ramp = False
+                    self.state = GripState.FAULT
+                    break
+
+        if self.state == GripState.CLOSING:
+            self._closing(forces, total)
+        elif self.state in (GripState.HOLDING, GripState.COMPENSATING):
+            determinant = self._holding(t, forces, total)
+        elif self.state == GripState.OPENING:
+            target = cfg["open_angle_cdeg"]
+            if self.angle == target:
+                self.state = GripState.OPEN
+            elif self.angle > target:
+                self.angle = max(self.angle - OPENING_RAMP_CDEG, target)
+            else:
+                self.angle = min(self.angle + OPENING_RAMP_CDEG, target)
+
+        if self.pressure_sensor:
+            self._vacuum(adc[g.FSR_CHANNELS])
+
+        if (self.state in (GripState.HOLDING, GripState.COMPENSATING) and not self._host_lost
+                and t - self._last_host_t >= cfg["host_timeout_ms"]):
+            self._host_lost = True
+            self._emit(EventKind.HOST_LOST, 0, t - self._last_host_t)
+
+        telemetry = None
+        rate = cfg["telemetry_rate_hz"]
+        if rate and t % (SAMPLE_RATE_HZ // rate) == 0:
+            telemetry = self.telemetry()
+
+        events, self._events = self._events, []
+        self.t += 1
+        return SampleResult(t, forces, determinant, self.angle, telemetry, events)
+
+    def _closing(self, forces, total) -> None:
+        cfg = self.config
+        threshold = cfg["contact_threshold_mn"]
+        best = max(range(g.FSR_CHANNELS), key=lambda i: (forces[i], -i))
+        if forces[best] >= threshold:
+            self._emit(EventKind.CONTACT, best, forces[best])
+            self._start_holding(forces)
+            return
+        if total >= cfg["max_grip_force_mn"]:
+            self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_GRIP_FORCE), total)
+            self._start_holding(forces)
+            return
+        self._acc += cfg["closing_speed_cdeg_per_s"]
+        angle = self._acc // 1000
+        if angle >= cfg["max_servo_angle_cdeg"]:
+            self.angle = cfg["max_servo_angle_cdeg"]
+            self._emit(EventKind.LIMIT_REACHED, int(Limit.NO_CONTACT), self.angle)
+            self.state = GripState.OPEN
+        else:
+            self.angle = angle
+
+    def _start_holding(self, forces) -> None:
+        self.state = GripState.HOLDING
+        self.detector.capture(forces, self.config["correlation_window"])
+
+    def _holding(self, t, forces, total) -> int | None:
+        cfg = self.config
+        determinant = None
+        if not self.detector.has_reference:
+            self.detector.capture(forces, cfg["correlation_window"])   # X had zero variance: retry
+        else:
+            determinant = self.detector.update(forces)
+        if determinant is not None:
+            ignored = self.state == GripState.COMPENSATING or t < self._holdoff_until
+            if self._lift_ignore > 0:
+                self._lift_ignore -= 1
+                ignored = True
+            if not ignored and determinant > cfg["slip_threshold_micro"]:
+                self._slip(t, determinant, total)
+        if self.state == GripState.COMPENSATING:
+            if self._ramp:
+                if total >= cfg["max_grip_force_mn"]:
+                    self._ramp = False
+                    self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_GRIP_FORCE), total)
+                else:
+                    self.angle = min(self.angle + COMPENSATION_RAMP_CDEG, self._target)
+                    self._ramp = self.angle != self._target
+            if not self._ramp and t + 1 >= self._holdoff_until:
+                self.state = GripState.HOLDING
+        return determinant
+
+    def _slip(self, t, determinant, total) -> None:
+        cfg = self.config
+        self._emit(EventKind.SLIP_DETECTED, 0, min(determinant, INT32_MAX))
+        self._holdoff_until = t + cfg["holdoff_after_compensation_ms"]
+        if self.compensations >= cfg["max_compensations"]:
+            self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_COMPENSATIONS), self.compensations)
+            return
+        if total >= cfg["max_grip_force_mn"]:
+            self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_GRIP_FORCE), total)
+            return
+        if self.angle >= cfg["max_servo_angle_cdeg"]:
+            self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_SERVO_ANGLE), self.angle)
+            return
+        self._target = min(self.angle + cfg["compensation_step_cdeg"], cfg["max_servo_angle_cdeg"])
+        self.compensations += 1
+        self._emit(EventKind.COMPENSATION_APPLIED, self.compensations, self._target)
+        self._ramp = True
+        self.state = GripState.COMPENSATING
+
+    def _vacuum(self, adc) -> None:
+        cfg = self.config
+        p, mv = pressure_pa(adc)
+        self.pressure = p
+        if not PRESSURE_MV_MIN <= mv <= PRESSURE_MV_MAX:
+            if not self._pressure_fault:
+                self._pressure_fault = True
+                self._emit(EventKind.FAULT, int(g.FaultCode.PRESSURE_SENSOR), mv)
+            return
+        self._pressure_fault = False
+        if not self._sealed and p <= cfg["vacuum_seal_threshold_pa"]:
+            self._sealed = True
+            self._emit(EventKind.VACUUM_SEALED, 0, p)
+        elif self._sealed and p > cfg["vacuum_seal_threshold_pa"] + cfg["vacuum_hysteresis_pa"]:
+            self._sealed = False
+            self._emit(EventKind.VACUUM_LEAK, 0, p)
+
+    def telemetry(self) -> dict[str, Any]:
+        """The telemetry frame's fields for the current sample."""
+        return {"time_ms": self.t & 0xFFFFFFFF, "force_mn": list(self.forces),
+                "correlation_q15": self.detector.r_q15,
+                "slip_determinant_micro": self.detector.last_determinant,
+                "state": int(self.state), "servo_angle_cdeg": -1 if self.angle is None else self.angle,
+                "vacuum_pressure_pa": self.pressure}
+
+    def _emit(self, kind: EventKind, detail: int, value: int) -> None:
+        self._events.append(Event(self.t, self._event_index, kind, detail, value))
+        self._event_index = (self._event_index + 1) & 0xFFFF
+
+    def take_events(self) -> list[Event]:
+        """Events emitted outside step() (boot, command handling) since the last call."""
+        events, self._events = self._events, []
+        return events
