@@ -1,0 +1,116 @@
+"""The hand-eye capture directory: camera.json, board.json, poses.json and the images (an interface; keys fixed).
+
+camera.json: {"width", "height", "fx", "fy", "cx", "cy", "dist"} (pixels; dist in OpenCV order).
+board.json: {"squares_x", "squares_y", "square_m", "marker_m", "dictionary"} (CharucoBoard's meaning).
+poses.json: [{"image": "000.png", "pose": [x_mm, y_mm, z_mm, roll_deg, pitch_deg, yaw_deg]}, ...],
+the flange pose as the SDK reports it with a zero TCP offset when the image was taken.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gripsense.arm.pose import Pose
+from gripsense.calibration.charuco import BoardSpec
+from gripsense.errors import InputError
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def dist_array(self) -> np.ndarray:
+        return np.asarray(self.dist, dtype=np.float64)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "CameraModel":
+        try:
+            m = cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]), float(d["cx"]), float(d["cy"]),
+                    tuple(float(v) for v in d.get("dist", (0.0,) * 5)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"camera.json: {exc!s} missing or invalid; give width, height, fx, fy, cx, cy, dist") from None
+        if m.width <= 0 or m.height <= 0 or m.fx <= 0 or m.fy <= 0 or len(m.dist) not in (4, 5, 8, 12, 14):
+            raise InputError("camera.json: width/height/fx/fy must be positive and dist 4, 5, 8, 12 or 14 numbers")
+        return m
+
+    def to_dict(self) -> dict:
+        return {"width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx,
+                "cy": self.cy, "dist": list(self.dist)}
+
+
+@dataclass(frozen=True)
+class Capture:
+    image: str
+    flange: Pose
+
+
+@dataclass(frozen=True)
+class HandEyeDataset:
+    directory: Path
+    camera: CameraModel
+    board: BoardSpec
+    captures: list[Capture]
+
+    def image_path(self, capture: Capture) -> Path:
+        return self.directory / capture.image
+
+
+def _read_json(path: Path, what: str):
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: missing; a hand-eye directory needs camera.json, board.json, poses.json "
+                         f"and the images ({what}); `gripsense calibrate hand-eye capture` writes one") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+
+
+def load_dataset(directory: str | Path) -> HandEyeDataset:
+    d = Path(directory)
+    if not d.is_dir():
+        raise InputError(f"{d}: not a directory; give the folder written by `gripsense calibrate hand-eye capture`")
+    camera = CameraModel.from_dict(_read_json(d / "camera.json", "camera intrinsics"))
+    board = BoardSpec.from_dict(_read_json(d / "board.json", "board geometry"))
+    poses = _read_json(d / "poses.json", "flange poses")
+    if not isinstance(poses, list):
+        raise InputError(f"{d / 'poses.json'}: expected a list of {{\"image\": ..., \"pose\": [6 numbers]}}")
+    captures = []
+    for i, entry in enumerate(poses):
+        if not isinstance(entry, dict) or "image" not in entry or "pose" not in entry:
+            raise InputError(f"{d / 'poses.json'}: entry {i} needs keys \"image\" and \"pose\"")
+        if not (d / entry["image"]).is_file():
+            raise InputError(f"{d / 'poses.json'}: entry {i} names {entry['image']!r}, which is not in {d}")
+        try:
+            flange = Pose.from_xarm(entry["pose"])
+        except InputError as exc:
+            raise InputError(f"{d / 'poses.json'}: entry {i}: {exc}") from None
+        captures.append(Capture(str(entry["image"]), flange))
+    return HandEyeDataset(d, camera, board, captures)
+
+
+def write_dataset_header(directory: str | Path, camera: CameraModel, board: BoardSpec) -> Path:
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "camera.json").write_text(json.dumps(camera.to_dict(), indent=2) + "\n")
+    (d / "board.json").write_text(json.dumps(board.to_dict(), indent=2) + "\n")
+    return d
+
+
+def write_poses(directory: str | Path, captures: list[Capture]) -> None:
+    entries = [{"image": c.image, "pose": [round(v, 6) for v in c.flange.to_xarm()]} for c in captures]
+    (Path(directory) / "poses.json").write_text(json.dumps(entries, indent=2) + "\n")
