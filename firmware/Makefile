@@ -70,7 +70,7 @@ size: $(BUILD)/gripsense.elf
 
 # ---- native core (host compiler), sanitizers on: every test run is also a memory-safety check
 CC_NATIVE ?= clang
-NATIVE_FLAGS := -std=c11 -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all \
+NATIVE_FLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -g -O1 -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all \
 	-Icore -Inative $(WARN) -Wconversion -Wno-sign-conversion
 CORE_SRC := $(wildcard core/*.c)
 

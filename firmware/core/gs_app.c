@@ -43,22 +43,15 @@ void gs_app_event(uint8_t kind, uint8_t detail, int32_t value)
 
 uint16_t gs_servo_pulse_us(int32_t angle_cdeg)
 {
-    if (angle_cdeg < 0) angle_cdeg = 0;
-    if (angle_cdeg > 18000) angle_cdeg = 18000;
-    return (uint16_t)(600 + angle_cdeg / 10);
+    /* 9 cdeg per us, 500 us = 0 deg, rounded: (angle + 4) / 9 (BEHAVIOUR.md section 6). */
+    return (uint16_t)(500 + (angle_cdeg + 4) / 9);
 }
 
-int32_t gs_servo_angle_cdeg(uint16_t pulse_us)
+int32_t gs_pressure_pa(uint16_t adc, int16_t *mv_out)
 {
-    if (pulse_us < 600) pulse_us = 600;
-    if (pulse_us > 2400) pulse_us = 2400;
-    return ((int32_t)pulse_us - 600) * 10;
-}
-
-int32_t gs_pressure_pa(uint16_t adc)
-{
-    /* XGZP6847A vacuum range: 0.5 V = -100 kPa, 4.5 V = 0 kPa on a 5 V reference, 25 Pa per mV. */
-    int32_t mv = (int32_t)adc * 5000 / 1023;
+    /* XGZP6847A vacuum range: 0.5 V = -100 kPa, 4.5 V = 0 kPa on the 5 V reference, 25 Pa per mV. */
+    int32_t mv = ((int32_t)adc * 5000) >> 10;
+    *mv_out = (int16_t)mv;
     return (mv - 500) * 25 - 100000;
 }
 
@@ -76,25 +69,34 @@ void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options)
         gs_app_event(GS_EVENT_KIND_FAULT, GS_FAULT_CODE_EEPROM_CORRUPT, 0);
 }
 
-static void telemetry(const uint16_t force_mn[GS_FSR_CHANNELS])
+static void telemetry(uint32_t t, const uint16_t force_mn[GS_FSR_CHANNELS])
 {
     union gs_message m;
-    m.telemetry.time_ms = gs_app.now_ms;
+    m.telemetry.time_ms = t;
     memcpy(m.telemetry.force_mn, force_mn, sizeof m.telemetry.force_mn);
-    m.telemetry.correlation_q15 = gs_app.grip.last_r_q15;
-    m.telemetry.slip_determinant_micro = gs_app.grip.last_det_micro;
+    m.telemetry.correlation_q15 = gs_app.grip.det.r_q15;
+    m.telemetry.slip_determinant_micro = gs_app.grip.det.last_det;
     m.telemetry.state = gs_app.grip.state;
-    m.telemetry.servo_angle_cdeg = (int16_t)gs_app.grip.angle_cdeg;
+    m.telemetry.servo_angle_cdeg = gs_app.grip.angle_valid ? (int16_t)gs_app.grip.angle : -1;
     m.telemetry.vacuum_pressure_pa = gs_app.pressure_pa;
     unsolicited(GS_MSG_TELEMETRY, &m);
 }
 
 static void vacuum(uint16_t adc)
 {
+    int16_t mv;
     if (!(gs_app.build_options & GS_BUILD_OPTION_PRESSURE_SENSOR))
         return;
-    gs_app.pressure_adc = adc;
-    gs_app.pressure_pa = gs_pressure_pa(adc);
+    gs_app.pressure_pa = gs_pressure_pa(adc, &mv);
+    if (mv < 400 || mv > 4600) {
+        /* Out of the sensor's 0.5-4.5 V: unplugged or broken; no seal decisions on such a value. */
+        if (!gs_app.pressure_fault) {
+            gs_app.pressure_fault = 1;
+            gs_app_event(GS_EVENT_KIND_FAULT, GS_FAULT_CODE_PRESSURE_SENSOR, mv);
+        }
+        return;
+    }
+    gs_app.pressure_fault = 0;
     int32_t seal = GS_CFG(&gs_app.cfg, VACUUM_SEAL_THRESHOLD_PA);
     int32_t hyst = GS_CFG(&gs_app.cfg, VACUUM_HYSTERESIS_PA);
     if (!gs_app.sealed && gs_app.pressure_pa <= seal) {
@@ -106,35 +108,39 @@ static void vacuum(uint16_t adc)
     }
 }
 
-static void liveness(void)
+static void host_watchdog(uint32_t t)
 {
     uint8_t s = gs_app.grip.state;
-    if (s != GS_GRIP_STATE_HOLDING && s != GS_GRIP_STATE_COMPENSATING) {
-        gs_app.host_seen_ms = gs_app.now_ms; /* the timer runs only while holding */
+    if (s != GS_GRIP_STATE_HOLDING && s != GS_GRIP_STATE_COMPENSATING)
         return;
-    }
-    if (!gs_app.host_lost &&
-        gs_app.now_ms - gs_app.host_seen_ms > (uint32_t)GS_CFG(&gs_app.cfg, HOST_TIMEOUT_MS)) {
+    if (!gs_app.host_lost && t - gs_app.host_seen_ms >= (uint32_t)GS_CFG(&gs_app.cfg, HOST_TIMEOUT_MS)) {
         /* Keep holding: dropping the object is worse than holding it too long. */
         gs_app.host_lost = 1;
-        gs_app_event(GS_EVENT_KIND_HOST_LOST, 0, (int32_t)(gs_app.now_ms - gs_app.host_seen_ms));
+        gs_app_event(GS_EVENT_KIND_HOST_LOST, 0, (int32_t)(t - gs_app.host_seen_ms));
     }
 }
 
-void gs_app_sample(const uint16_t fsr_adc[GS_FSR_CHANNELS], uint16_t pressure_adc)
+void gs_app_sample(const uint16_t adc[GS_FSR_CHANNELS + 1])
 {
+    /* BEHAVIOUR.md section 9: convert, state machine, vacuum, host watchdog, telemetry, servo; t += 1. */
     uint16_t force[GS_FSR_CHANNELS];
-    gs_app.now_ms += 1000 / GS_SAMPLE_RATE_HZ;
-    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++)
-        force[ch] = gs_calib_force(&gs_app.cal.ch[ch], fsr_adc[ch]);
-    gs_grip_sample(&gs_app.grip, &gs_app.cfg, force, gs_app.now_ms);
-    vacuum(pressure_adc);
-    liveness();
-    int32_t rate = GS_CFG(&gs_app.cfg, TELEMETRY_RATE_HZ);
-    if (rate > 0) {
-        if (gs_app.telemetry_left == 0 || gs_app.telemetry_left > GS_SAMPLE_RATE_HZ / rate)
-            gs_app.telemetry_left = (uint16_t)(GS_SAMPLE_RATE_HZ / rate);
-        if (--gs_app.telemetry_left == 0)
-            telemetry(force);
+    uint32_t t = gs_app.now_ms, total = 0;
+    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++) {
+        force[ch] = gs_calib_force(&gs_app.cal.ch[ch], adc[ch]);
+        total += force[ch];
     }
+    gs_grip_sample(&gs_app.grip, &gs_app.cfg, adc, force, total, t);
+    vacuum(adc[GS_FSR_CHANNELS]);
+    host_watchdog(t);
+    int32_t rate = GS_CFG(&gs_app.cfg, TELEMETRY_RATE_HZ);
+    if (rate > 0 && t % (uint32_t)(GS_SAMPLE_RATE_HZ / rate) == 0)
+        telemetry(t, force);
+    if (gs_app.grip.angle_valid) {
+        uint16_t pulse = gs_servo_pulse_us(gs_app.grip.angle);
+        if (pulse != gs_app.servo_pulse_us) {
+            gs_app.servo_pulse_us = pulse;
+            gs_hal_servo_pulse_us(pulse);
+        }
+    }
+    gs_app.now_ms = t + 1;
 }

@@ -32,13 +32,13 @@ struct gs_app {
     uint16_t event_index;
     uint32_t dropped;
     uint32_t retransmitted;
-    uint32_t now_ms;           /* firmware clock: samples / (GS_SAMPLE_RATE_HZ / 1000) */
+    uint32_t now_ms;           /* index t of the next sample; time_ms = t (one sample per ms) */
     uint32_t host_seen_ms;     /* when the last valid frame from the host arrived */
     uint8_t host_lost;         /* host_lost reported for the current silence */
-    uint16_t telemetry_left;   /* samples until the next telemetry frame */
-    uint16_t pressure_adc;
+    uint16_t servo_pulse_us;   /* last pulse handed to the board, 0 = none */
     int32_t pressure_pa;
     uint8_t sealed;
+    uint8_t pressure_fault;
 };
 
 extern struct gs_app gs_app;
@@ -47,8 +47,8 @@ extern struct gs_app gs_app;
 void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options);
 /* One received UART byte. */
 void gs_app_rx_byte(uint8_t byte);
-/* One sample period: the eight FSR ADC counts and the pressure ADC count. */
-void gs_app_sample(const uint16_t fsr_adc[GS_FSR_CHANNELS], uint16_t pressure_adc);
+/* One sample period: adc[0..7] the FSRs, adc[8] the pressure sensor (counts). */
+void gs_app_sample(const uint16_t adc[GS_FSR_CHANNELS + 1]);
 /* Background work between samples (EEPROM writes). */
 void gs_app_poll(void);
 
@@ -57,11 +57,10 @@ void gs_app_event(uint8_t kind, uint8_t detail, int32_t value);
 /* Send any frame; replies take precedence, so unsolicited frames leave room for one reply. */
 uint8_t gs_app_send(uint8_t id, uint8_t seq, uint8_t flags, const union gs_message *m);
 
-/* Servo angle (cdeg) <-> pulse (us) of the MG995 linkage: 0 cdeg = 600 us, 18000 cdeg = 2400 us. */
+/* Servo pulse (us) for a commanded angle (cdeg): 500 us = 0 deg, 2500 us = 180 deg. */
 uint16_t gs_servo_pulse_us(int32_t angle_cdeg);
-int32_t gs_servo_angle_cdeg(uint16_t pulse_us);
 
-/* Vacuum gauge pressure (Pa) from the XGZP6847A ADC count. */
-int32_t gs_pressure_pa(uint16_t adc);
+/* Vacuum gauge pressure (Pa) from the XGZP6847A ADC count; *mv gets the sensor voltage. */
+int32_t gs_pressure_pa(uint16_t adc, int16_t *mv);
 
 #endif

@@ -1,11 +1,54 @@
-/* Slip detector in Q15 fixed point (the AVR has no FPU; float cannot reach 1 kHz). */
+/* Slip detector (firmware/BEHAVIOUR.md section 3): Pearson r in Q15, |DFT bin 1| per window of r. */
 #include "gs_detector.h"
 
 #include <string.h>
 
+#include "gs_fixed.h"
+
+#define NORM_HIGH ((int32_t)1 << 14)
+
+/* round(32767 sin(pi/2 i/256)), i = 0..256: a copy of QUARTER_SINE_Q15 in host/gripsense/slip/fixedpoint.py. */
+static const int16_t quarter_sine[257] GS_ROM = {
+    0, 201, 402, 603, 804, 1005, 1206, 1407, 1608, 1809, 2009, 2210,
+    2410, 2611, 2811, 3012, 3212, 3412, 3612, 3811, 4011, 4210, 4410, 4609,
+    4808, 5007, 5205, 5404, 5602, 5800, 5998, 6195, 6393, 6590, 6786, 6983,
+    7179, 7375, 7571, 7767, 7962, 8157, 8351, 8545, 8739, 8933, 9126, 9319,
+    9512, 9704, 9896, 10087, 10278, 10469, 10659, 10849, 11039, 11228, 11417, 11605,
+    11793, 11980, 12167, 12353, 12539, 12725, 12910, 13094, 13279, 13462, 13645, 13828,
+    14010, 14191, 14372, 14553, 14732, 14912, 15090, 15269, 15446, 15623, 15800, 15976,
+    16151, 16325, 16499, 16673, 16846, 17018, 17189, 17360, 17530, 17700, 17869, 18037,
+    18204, 18371, 18537, 18703, 18868, 19032, 19195, 19357, 19519, 19680, 19841, 20000,
+    20159, 20317, 20475, 20631, 20787, 20942, 21096, 21250, 21403, 21554, 21705, 21856,
+    22005, 22154, 22301, 22448, 22594, 22739, 22884, 23027, 23170, 23311, 23452, 23592,
+    23731, 23870, 24007, 24143, 24279, 24413, 24547, 24680, 24811, 24942, 25072, 25201,
+    25329, 25456, 25582, 25708, 25832, 25955, 26077, 26198, 26319, 26438, 26556, 26674,
+    26790, 26905, 27019, 27133, 27245, 27356, 27466, 27575, 27683, 27790, 27896, 28001,
+    28105, 28208, 28310, 28411, 28510, 28609, 28706, 28803, 28898, 28992, 29085, 29177,
+    29268, 29358, 29447, 29534, 29621, 29706, 29791, 29874, 29956, 30037, 30117, 30195,
+    30273, 30349, 30424, 30498, 30571, 30643, 30714, 30783, 30852, 30919, 30985, 31050,
+    31113, 31176, 31237, 31297, 31356, 31414, 31470, 31526, 31580, 31633, 31685, 31736,
+    31785, 31833, 31880, 31926, 31971, 32014, 32057, 32098, 32137, 32176, 32213, 32250,
+    32285, 32318, 32351, 32382, 32412, 32441, 32469, 32495, 32521, 32545, 32567, 32589,
+    32609, 32628, 32646, 32663, 32678, 32692, 32705, 32717, 32728, 32737, 32745, 32752,
+    32757, 32761, 32765, 32766, 32767,
+};
+
+static int16_t sin1024(uint16_t p)
+{
+    uint8_t q = (uint8_t)(p >> 8);
+    uint16_t i = p & 255;
+    int16_t v = gs_rom_i16(&quarter_sine[(q & 1) ? 256 - i : i]);
+    return q >= 2 ? (int16_t)-v : v;
+}
+
+static int16_t cos1024(uint16_t p)
+{
+    return sin1024((uint16_t)((p + 256) & 1023));
+}
+
 uint16_t gs_isqrt32(uint32_t v)
 {
-    uint32_t res = 0, bit = 1UL << 30;
+    uint32_t res = 0, bit = (uint32_t)1 << 30;
     while (bit > v)
         bit >>= 2;
     while (bit) {
@@ -20,24 +63,126 @@ uint16_t gs_isqrt32(uint32_t v)
     return (uint16_t)res;
 }
 
-void gs_detector_start(struct gs_detector *d, const uint16_t ref_mn[8], uint8_t window)
+static int32_t shr_trunc(int32_t x, uint8_t n)
 {
-    memset(d, 0, sizeof *d);
-    d->window = window;
-    (void)ref_mn;
+    return x >= 0 ? x >> n : -((-x) >> n);
 }
 
-int16_t gs_detector_correlation(const struct gs_detector *d, const uint16_t y_mn[8])
+static int32_t shr_floor(int32_t x, uint8_t n)
 {
-    (void)d;
-    (void)y_mn;
-    return 0;
+    return x >= 0 ? x >> n : ~((~x) >> n);
 }
 
-uint8_t gs_detector_push(struct gs_detector *d, int16_t r_q15, uint32_t *det_micro)
+static int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
 {
-    (void)d;
-    (void)r_q15;
-    *det_micro = 0;
-    return 0;
+    return x < lo ? lo : x > hi ? hi : x;
+}
+
+/* centre, then normalise (3.2) into d; returns 0 for zero variance. */
+static uint8_t centred(const uint16_t v[8], int16_t d[8])
+{
+    int32_t s = 0, m = 0, c[8];
+    for (uint8_t i = 0; i < 8; i++)
+        s += v[i];
+    for (uint8_t i = 0; i < 8; i++) {
+        c[i] = 8 * (int32_t)v[i] - s;
+        int32_t a = c[i] < 0 ? -c[i] : c[i];
+        if (a > m)
+            m = a;
+    }
+    if (m == 0)
+        return 0;
+    if (m >= NORM_HIGH) {
+        uint8_t k = 0;
+        while ((m >> k) >= NORM_HIGH)
+            k++;
+        for (uint8_t i = 0; i < 8; i++)
+            d[i] = (int16_t)shr_trunc(c[i], k);
+    } else {
+        uint8_t k = 0;
+        while ((m << (k + 1)) < NORM_HIGH)
+            k++;
+        for (uint8_t i = 0; i < 8; i++)
+            d[i] = (int16_t)(c[i] * ((int32_t)1 << k));
+    }
+    return 1;
+}
+
+static uint32_t sum_squares(const int16_t d[8])
+{
+    uint32_t s = 0;
+    for (uint8_t i = 0; i < 8; i++)
+        s += (uint32_t)((int32_t)d[i] * d[i]);
+    return s;
+}
+
+void gs_detector_clear(struct gs_detector *det)
+{
+    memset(det, 0, sizeof *det);
+}
+
+uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uint8_t window)
+{
+    int16_t d[8];
+    gs_detector_clear(det);
+    det->window = window;
+    if (!centred(x_mn, d))
+        return 0;
+    int32_t sx = gs_isqrt32(sum_squares(d));
+    for (uint8_t i = 0; i < 8; i++)
+        det->u[i] = (int16_t)(((int32_t)d[i] * 32768) / sx);
+    det->has_ref = 1;
+    return 1;
+}
+
+int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8])
+{
+    int16_t e[8];
+    if (!centred(y_mn, e))
+        return 0;
+    int32_t sy = gs_isqrt32(sum_squares(e));
+    int32_t p = 0;
+    for (uint8_t i = 0; i < 8; i++)
+        p += (int32_t)det->u[i] * e[i];
+    return (int16_t)clamp32(p / sy, -32767, 32767);
+}
+
+static int32_t q15_mul(int32_t a, int32_t b)
+{
+    return shr_floor(a * b + 16384, 15);
+}
+
+uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
+{
+    uint32_t x = (uint32_t)(re < 0 ? -re : re), y = (uint32_t)(im < 0 ? -im : im);
+    uint32_t m = x > y ? x : y;
+    uint8_t k = 0;
+    while ((m >> k) >= ((uint32_t)1 << 15))
+        k++;
+    x >>= k;
+    y >>= k;
+    uint32_t a = (uint32_t)gs_isqrt32(x * x + y * y) << k;
+    return (61 * a + ((9 * a) >> 8)) / window;
+}
+
+uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro)
+{
+    if (!det->has_ref)
+        return 0;
+    int16_t r = gs_detector_pearson(det, y_mn);
+    det->r_q15 = r;
+    if (det->n == 0)
+        det->first = r;
+    int32_t delta = clamp32((int32_t)r - det->first, -32767, 32767);
+    uint16_t p = (uint16_t)(((uint16_t)det->n * 1024u) / det->window);
+    det->re += q15_mul(delta, cos1024(p));
+    det->im += q15_mul(delta, sin1024(p));
+    if (++det->n < det->window)
+        return 0;
+    uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
+    det->n = 0;
+    det->re = det->im = 0;
+    det->last_det = d;
+    *d_micro = d;
+    return 1;
 }

@@ -1,25 +1,29 @@
-/* The slip detector: Pearson r of each sample with the contact reference, DFT bin 1 over a window of r. */
+/* The slip detector (firmware/BEHAVIOUR.md section 3), bit-exact with host/gripsense/slip/detector.py. */
 #ifndef GS_DETECTOR_H
 #define GS_DETECTOR_H
 
 #include <stdint.h>
 
-#define GS_DET_MAX_WINDOW 64
-
 struct gs_detector {
-    int16_t ref_c[8];       /* reference forces minus their mean (mN) */
-    uint16_t ref_norm;      /* isqrt of the reference's sum of squares */
-    int16_t r[GS_DET_MAX_WINDOW]; /* the last `window` correlations, Q15 */
-    uint8_t window;
-    uint8_t count;          /* correlations seen, saturating at window */
-    uint8_t head;
+    int16_t u[8];        /* the reference X as a Q15 unit vector (3.3) */
+    uint8_t has_ref;     /* 0 until a capture with non-zero variance */
+    uint8_t window;      /* N, latched at the capture */
+    uint8_t n;           /* index of the next r in the current window */
+    int16_t first;       /* the window's first r */
+    int16_t r_q15;       /* latest r (0 before any) */
+    int32_t re, im;      /* bin-1 accumulators of the current window */
+    uint32_t last_det;   /* latest determinant in millionths (0 before any) */
 };
 
-void gs_detector_start(struct gs_detector *d, const uint16_t ref_mn[8], uint8_t window);
-/* Pearson r of y with the reference, Q15. */
-int16_t gs_detector_correlation(const struct gs_detector *d, const uint16_t y_mn[8]);
-/* Adds r; returns 1 and the determinant in millionths once the window is full, else 0. */
-uint8_t gs_detector_push(struct gs_detector *d, int16_t r_q15, uint32_t *det_micro);
+void gs_detector_clear(struct gs_detector *det);
+/* Takes x as the reference; 0 (and no reference) when all eight forces are equal. */
+uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uint8_t window);
+/* Pearson r of y with the reference, Q15, -32767..32767 (0 for zero variance). */
+int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8]);
+/* Feeds one sample; returns 1 and the determinant (millionths) when a window completes. */
+uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro);
+/* (2/N) |re + i im| / 32768 in millionths (3.5). */
+uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window);
 uint16_t gs_isqrt32(uint32_t v);
 
 #endif

@@ -70,12 +70,6 @@ static void link_stats(uint8_t seq)
     reply(GS_MSG_LINK_STATS, seq, &m);
 }
 
-static uint8_t gripping(void)
-{
-    uint8_t s = gs_app.grip.state;
-    return s == GS_GRIP_STATE_CLOSING || s == GS_GRIP_STATE_HOLDING || s == GS_GRIP_STATE_COMPENSATING;
-}
-
 static void calibration_set(uint8_t seq, const struct gs_fsr_calibration_set *m)
 {
     if (m->channel >= GS_FSR_CHANNELS) {
@@ -111,12 +105,13 @@ static void execute(uint8_t id, uint8_t seq, const union gs_message *m)
 {
     union gs_message r;
     int32_t v;
+    uint8_t st, detail = 0;
     switch (id) {
     case GS_MSG_HEARTBEAT:
         ack(seq);
         break;
     case GS_MSG_CONFIG_GET: {
-        uint8_t st = gs_config_get(&gs_app.cfg, m->config_get.param, &v);
+        st = gs_config_get(&gs_app.cfg, m->config_get.param, &v);
         if (st != GS_STATUS_OK) {
             nak(seq, st, m->config_get.param);
             break;
@@ -127,7 +122,7 @@ static void execute(uint8_t id, uint8_t seq, const union gs_message *m)
         break;
     }
     case GS_MSG_CONFIG_SET: {
-        uint8_t st = gs_config_set(&gs_app.cfg, m->config_set.param, m->config_set.value);
+        st = gs_config_set(&gs_app.cfg, m->config_set.param, m->config_set.value);
         status_reply(seq, st, st == GS_STATUS_UNKNOWN_PARAM ? m->config_set.param : 1);
         break;
     }
@@ -147,26 +142,25 @@ static void execute(uint8_t id, uint8_t seq, const union gs_message *m)
         calibration_get(seq, m->fsr_calibration_get.channel);
         break;
     case GS_MSG_FSR_CALIBRATION_SET:
-        /* A table changing under a running grip would change the forces the detector compares. */
-        if (gripping())
-            nak(seq, GS_STATUS_BAD_STATE, 0);
-        else
-            calibration_set(seq, &m->fsr_calibration_set);
+        calibration_set(seq, &m->fsr_calibration_set);
         break;
     case GS_MSG_GRIP_CLOSE:
-        status_reply(seq, gs_grip_close(&gs_app.grip, &gs_app.cfg), 0);
+        st = gs_grip_close(&gs_app.grip, &gs_app.cfg, &detail);
+        status_reply(seq, st, detail);
         break;
     case GS_MSG_GRIP_LIFT:
-        status_reply(seq, gs_grip_lift(&gs_app.grip, &gs_app.cfg), 0);
+        st = gs_grip_lift(&gs_app.grip, &gs_app.cfg, &detail);
+        status_reply(seq, st, detail);
         break;
     case GS_MSG_GRIP_OPEN:
         status_reply(seq, gs_grip_open(&gs_app.grip, &gs_app.cfg), 0);
         break;
     case GS_MSG_GRIP_HOLD:
-        status_reply(seq, gs_grip_hold(&gs_app.grip, &gs_app.cfg), 0);
+        status_reply(seq, gs_grip_hold(&gs_app.grip), 0);
         break;
     case GS_MSG_SERVO_RAW:
-        status_reply(seq, gs_grip_servo_raw(&gs_app.grip, &gs_app.cfg, m->servo_raw.pulse_us), 0);
+        st = gs_grip_servo_raw(&gs_app.grip, &gs_app.cfg, m->servo_raw.pulse_us, &detail);
+        status_reply(seq, st, detail);
         break;
     case GS_MSG_LINK_STATS_GET:
         link_stats(seq);

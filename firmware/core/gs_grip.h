@@ -1,4 +1,4 @@
-/* The grip state machine and slip detector (firmware/BEHAVIOUR.md), in the firmware's fixed point. */
+/* The grip state machine (firmware/BEHAVIOUR.md sections 4-7), mirroring host/gripsense/slip/grip.py. */
 #ifndef GS_GRIP_H
 #define GS_GRIP_H
 
@@ -7,29 +7,34 @@
 #include "gs_config.h"
 #include "gs_detector.h"
 
+#define GS_COMPENSATION_RAMP_CDEG 25  /* per sample: 250 deg/s, just below the MG995's no-load speed */
+#define GS_OPENING_RAMP_CDEG 30       /* per sample while opening */
+#define GS_ADC_FULL_SCALE 1023
+
 struct gs_grip {
-    uint8_t state;             /* GS_GRIP_STATE_* */
-    uint8_t servo_valid;       /* 0 after reset: the servo is not driven until commanded */
-    int32_t angle_cdeg;        /* commanded angle, Q0 */
-    int32_t angle_acc;         /* closing: fractional centidegrees accumulated, in cdeg * GS_SAMPLE_RATE_HZ */
+    uint8_t state;            /* GS_GRIP_STATE_* */
+    uint8_t angle_valid;      /* 0 after reset: the servo is not driven until a command moves it */
+    uint8_t ramp;             /* compensation ramp running */
     uint8_t compensations;
-    uint8_t ignore_left;       /* determinants still to ignore after lift */
-    uint32_t holdoff_until_ms;
-    uint8_t limit_reported;
+    uint8_t lift_ignore;      /* determinants still to ignore after grip_lift */
+    int32_t angle;            /* commanded angle, cdeg */
+    int32_t acc;              /* closing: the angle in 1/1000 cdeg */
+    int32_t target;           /* compensation ramp target, cdeg */
+    uint32_t holdoff_until;   /* sample index */
     struct gs_detector det;
-    int16_t last_r_q15;
-    uint32_t last_det_micro;
+    uint8_t det_produced;     /* this sample produced a determinant (det_value) */
+    uint32_t det_value;
 };
 
 void gs_grip_init(struct gs_grip *g);
-/* Host commands: return GS_STATUS_OK or GS_STATUS_BAD_STATE. */
-uint8_t gs_grip_close(struct gs_grip *g, const struct gs_config *c);
-uint8_t gs_grip_lift(struct gs_grip *g, const struct gs_config *c);
+/* Host commands: GS_STATUS_* (with *detail for naks). */
+uint8_t gs_grip_close(struct gs_grip *g, const struct gs_config *c, uint8_t *detail);
+uint8_t gs_grip_lift(struct gs_grip *g, const struct gs_config *c, uint8_t *detail);
 uint8_t gs_grip_open(struct gs_grip *g, const struct gs_config *c);
-uint8_t gs_grip_hold(struct gs_grip *g, const struct gs_config *c);
-/* servo_raw: only in open; the pulse is clamped to the angle limits. */
-uint8_t gs_grip_servo_raw(struct gs_grip *g, const struct gs_config *c, uint16_t pulse_us);
-/* One sample of calibrated forces at time now_ms; emits events through gs_app_event. */
-void gs_grip_sample(struct gs_grip *g, const struct gs_config *c, const uint16_t force_mn[8], uint32_t now_ms);
+uint8_t gs_grip_hold(struct gs_grip *g);
+uint8_t gs_grip_servo_raw(struct gs_grip *g, const struct gs_config *c, uint16_t pulse_us, uint8_t *detail);
+/* Sample t: saturation check and the state machine step; events go out through gs_app_event. */
+void gs_grip_sample(struct gs_grip *g, const struct gs_config *c, const uint16_t adc[8],
+                    const uint16_t force_mn[8], uint32_t total_mn, uint32_t t);
 
 #endif

@@ -36,7 +36,7 @@ void loop()
     while ((c = gs_board_uart_getc()) >= 0)
         gs_app_rx_byte((uint8_t)c);
     if (gs_board_adc_take(s)) {
-        gs_app_sample(s, s[8]);
+        gs_app_sample(s);
         uint16_t o = gs_board_adc_overruns();
         if (o != last_overruns) {
             last_overruns = o;

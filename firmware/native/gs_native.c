@@ -1,0 +1,196 @@
+/* The portable core as a native program: pytest drives it line by line (tests/firmware, firmware_sim/native.py).
+
+   Commands (hex strings without spaces; every answer ends with a line "."):
+     crc HEX                    -> crc XXXX
+     cobs_encode HEX            -> cobs HEX STATUS
+     cobs_decode HEX            -> cobs HEX STATUS
+     codec ID HEX               -> codec ok HEX | codec err N   (generated decode, then encode)
+     frame ID SEQ FLAGS HEX     -> frame HEX
+     boot CAUSE                 -> power-up with the EEPROM as it is; the boot frames follow
+     rx HEX                     -> feed UART bytes
+     sample A0..A7 P [N]        -> N (default 1) sample periods with these ADC counts
+     samples N A0..A8 A0..A8 ...-> N samples with their own counts; after each sample t:
+                                   "d T D" (a determinant), "s T STATE" (state changed),
+                                   "v T ANGLE PULSE" (commanded angle changed)
+     poll [N]                   -> N background passes (EEPROM writes)
+     pressure 0|1               -> the next boot has a pressure sensor or not
+     eeprom_broken 0|1          -> make EEPROM writes fail or work
+     eeprom_erase               -> all 0xFF
+     eeprom_poke ADDR VALUE     -> corrupt one byte
+     state                      -> state S angle A servo US compensations C time T
+   After each command the bytes the firmware sent come as "tx HEX" (if any). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gs_app.h"
+#include "gs_cobs.h"
+#include "gs_crc.h"
+#include "gs_frame.h"
+#include "native_hal.h"
+
+static int unhex(const char *s, uint8_t *out, int cap)
+{
+    int n = 0;
+    if (s == NULL)
+        return 0;
+    size_t len = strlen(s);
+    if (len % 2)
+        return -1;
+    for (size_t i = 0; i < len; i += 2) {
+        unsigned v;
+        if (n >= cap || sscanf(s + i, "%2x", &v) != 1)
+            return -1;
+        out[n++] = (uint8_t)v;
+    }
+    return n;
+}
+
+static void puthex(const uint8_t *b, int n)
+{
+    for (int i = 0; i < n; i++)
+        printf("%02x", b[i]);
+}
+
+static void flush_tx(void)
+{
+    if (native_tx_len) {
+        printf("tx ");
+        puthex(native_tx, native_tx_len);
+        printf("\n");
+        native_tx_len = 0;
+    }
+}
+
+static uint8_t last_state;
+static uint8_t pressure_sensor = 1;
+static long last_angle = -1;
+
+/* One sample, then what changed: the scenario vectors' determinants, states and servo lists. */
+static void sample_and_report(const uint16_t adc[GS_FSR_CHANNELS + 1])
+{
+    uint32_t t = gs_app.now_ms;
+    gs_app_sample(adc);
+    if (gs_app.grip.det_produced)
+        printf("d %lu %lu\n", (unsigned long)t, (unsigned long)gs_app.grip.det_value);
+    if (gs_app.grip.state != last_state) {
+        last_state = gs_app.grip.state;
+        printf("s %lu %u\n", (unsigned long)t, last_state);
+    }
+    long angle = gs_app.grip.angle_valid ? (long)gs_app.grip.angle : -1L;
+    if (angle != last_angle) {
+        last_angle = angle;
+        printf("v %lu %ld %u\n", (unsigned long)t, angle, gs_servo_pulse_us(gs_app.grip.angle));
+    }
+}
+
+static long arg(char **save, long def)
+{
+    char *t = strtok_r(NULL, " \t\r\n", save);
+    return t ? strtol(t, NULL, 0) : def;
+}
+
+static void command(char *line)
+{
+    static uint8_t buf[1 << 16], out[1 << 16];
+    char *save = NULL;
+    char *cmd = strtok_r(line, " \t\r\n", &save);
+    if (cmd == NULL)
+        return;
+    if (!strcmp(cmd, "crc")) {
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
+        printf("crc %04x\n", n < 0 ? 0 : gs_crc16_update(0, buf, (uint16_t)n));
+    } else if (!strcmp(cmd, "cobs_encode") || !strcmp(cmd, "cobs_decode")) {
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
+        long cap = arg(&save, 65535);
+        struct gs_cobs_result r = cmd[5] == 'e' ? gs_cobs_encode(out, (uint16_t)cap, buf, (uint16_t)n)
+                                                : gs_cobs_decode(out, (uint16_t)cap, buf, (uint16_t)n);
+        printf("cobs ");
+        puthex(out, r.out_len);
+        printf(" %u\n", r.status);
+    } else if (!strcmp(cmd, "codec")) {
+        long id = arg(&save, 0);
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, 255);
+        union gs_message m;
+        int8_t r = n < 0 ? GS_DECODE_BAD_LENGTH : gs_decode_payload((uint8_t)id, &m, buf, (uint8_t)n);
+        if (r != GS_DECODE_OK) {
+            printf("codec err %d\n", r);
+        } else {
+            uint8_t len = gs_encode_payload((uint8_t)id, &m, out);
+            printf("codec ok ");
+            puthex(out, len);
+            printf("\n");
+        }
+    } else if (!strcmp(cmd, "frame")) {
+        long id = arg(&save, 0), seq = arg(&save, 0), flags = arg(&save, 0);
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, 255);
+        uint8_t len = n < 0 ? 0 : gs_frame_encode((uint8_t)id, (uint8_t)seq, (uint8_t)flags, buf, (uint8_t)n, out);
+        printf("frame ");
+        puthex(out, len);
+        printf("\n");
+    } else if (!strcmp(cmd, "boot")) {
+        native_hal_reset();
+        last_state = GS_GRIP_STATE_OPEN;
+        last_angle = -1;
+        gs_app_init((uint8_t)arg(&save, GS_RESET_CAUSE_POWER_ON), GS_BOARD_NATIVE,
+                    pressure_sensor ? GS_BUILD_OPTION_PRESSURE_SENSOR : 0);
+    } else if (!strcmp(cmd, "pressure")) {
+        pressure_sensor = (uint8_t)arg(&save, 1);
+    } else if (!strcmp(cmd, "rx")) {
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
+        for (int i = 0; i < n; i++)
+            gs_app_rx_byte(buf[i]);
+        if (n < 0)
+            printf("error bad hex\n");
+    } else if (!strcmp(cmd, "sample")) {
+        uint16_t adc[GS_FSR_CHANNELS + 1];
+        for (int i = 0; i <= GS_FSR_CHANNELS; i++)
+            adc[i] = (uint16_t)arg(&save, 0);
+        long n = arg(&save, 1);
+        for (long i = 0; i < n; i++) {
+            gs_app_sample(adc);
+            flush_tx();
+        }
+    } else if (!strcmp(cmd, "poll")) {
+        long n = arg(&save, 1);
+        for (long i = 0; i < n; i++)
+            gs_app_poll();
+    } else if (!strcmp(cmd, "eeprom_broken")) {
+        native_eeprom_broken = (uint8_t)arg(&save, 1);
+    } else if (!strcmp(cmd, "eeprom_erase")) {
+        memset(native_eeprom, 0xFF, sizeof native_eeprom);
+    } else if (!strcmp(cmd, "eeprom_poke")) {
+        long a = arg(&save, 0), v = arg(&save, 0);
+        if (a >= 0 && a < NATIVE_EEPROM_SIZE)
+            native_eeprom[a] = (uint8_t)v;
+    } else if (!strcmp(cmd, "state")) {
+        printf("state %u angle %ld servo %ld compensations %u time %lu\n", gs_app.grip.state,
+               gs_app.grip.angle_valid ? (long)gs_app.grip.angle : -1L, (long)native_servo_us,
+               gs_app.grip.compensations, (unsigned long)gs_app.now_ms);
+    } else if (!strcmp(cmd, "samples")) {
+        long n = arg(&save, 0);
+        for (long k = 0; k < n; k++) {
+            uint16_t adc[GS_FSR_CHANNELS + 1];
+            for (int i = 0; i <= GS_FSR_CHANNELS; i++)
+                adc[i] = (uint16_t)arg(&save, 0);
+            sample_and_report(adc);
+            flush_tx(); /* the UART drains 100 bytes per sample at 1 Mbaud: more than the core sends */
+        }
+    } else {
+        printf("error unknown command %s\n", cmd);
+    }
+    flush_tx();
+}
+
+int main(void)
+{
+    static char line[1 << 20];
+    memset(native_eeprom, 0xFF, sizeof native_eeprom);
+    native_hal_reset();
+    while (fgets(line, sizeof line, stdin)) {
+        command(line);
+        printf(".\n");
+        fflush(stdout);
+    }
+    return 0;
+}
