@@ -1,0 +1,1 @@
+"""The firmware emulator: reference behaviour wired to a physics model of gripper, object and sensors."""

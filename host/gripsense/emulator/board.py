@@ -1,0 +1,274 @@
+"""The emulated gripper board: the reference firmware (GripCore) speaking the protocol, wired to the physics.
+
+Bytes from the host go in through `receive()`; frames for the host come out of `read_output()`.
+Time is stepped: `step(n)` advances n samples of 1 ms (physics, sensors, firmware), so a caller
+decides how fast simulated time runs. Requests are carried out when they arrive, at the current
+sample index (BEHAVIOUR.md: requests are handled at the start of the next sample), and answered
+at once. Receiver rules, reply cache and version check follow protocol/README.md.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cobs import cobs
+
+from gripsense.errors import InputError
+from gripsense.protocol import generated as g
+from gripsense.protocol.codec import CodecError, decode_payload
+from gripsense.protocol.crc import crc16_xmodem
+from gripsense.protocol.framing import encode_frame
+from gripsense.emulator.physics import World
+from gripsense.emulator.sensors import SensorChain
+from gripsense.slip.calibration import FsrCalibration
+from gripsense.slip.grip import GripCore, Reply, SampleResult, pulse_us
+
+FIRMWARE_VERSION = (0, 1, 0)
+OUTPUT_LIMIT_BYTES = 1 << 20     # the host's receive buffer; beyond it frames are dropped and counted
+DT_S = 0.001
+
+
+@dataclass
+class LinkCounters:
+    """The firmware's receive/transmit counters (the link_stats message)."""
+
+    frames_ok: int = 0
+    bad_crc: int = 0
+    bad_cobs: int = 0
+    oversize: int = 0
+    truncated: int = 0
+    unknown_id: int = 0
+    dropped: int = 0
+    retransmitted: int = 0
+
+
+@dataclass
+class BoardOptions:
+    """How to build an emulated board (the emu:// URL and `gripsense emulate` options)."""
+
+    object: str = "bottle"
+    seed: int = 0
+    mu: float | None = None
+    mass_kg: float | None = None
+    present: bool = True
+    ideal_sensors: bool = False
+    pressure_sensor: bool = True
+    eeprom_path: str | None = None
+    extra: dict = field(default_factory=dict)
+
+
+class EmulatedBoard:
+    """Firmware behaviour + protocol + physics world + sensor chain, in lock-step."""
+
+    def __init__(self, options: BoardOptions | None = None):
+        self.options = options or BoardOptions()
+        o = self.options
+        self.world = World(o.object, mu=o.mu, mass_kg=o.mass_kg, seed=o.seed, present=o.present)
+        self.sensors = SensorChain(seed=o.seed + 1, ideal=o.ideal_sensors)
+        self.lock = threading.RLock()
+        self._out = bytearray()
+        self.data_ready = threading.Condition(self.lock)
+        self.counters = LinkCounters()
+        self._rx = bytearray()
+        self._rx_overflow = False
+        self._tx_seq = 0
+        self.trace: list[SampleResult] | None = None   # set to [] to record every sample
+        self.core = self._boot(g.ResetCause.POWER_ON)
+
+    # -- life cycle ------------------------------------------------------------------------------
+
+    def _boot(self, cause: g.ResetCause) -> GripCore:
+        config, calibration = None, None
+        stored = self._load_eeprom()
+        if stored is not None:
+            config, calibration = stored
+        core = GripCore(config=config, calibration=calibration, pressure_sensor=self.options.pressure_sensor,
+                        reset_cause=cause)
+        self._last_seq: int | None = None
+        self._last_reply: bytes | None = None
+        self._version_ok = True
+        self._pulse: int | None = None
+        self.core = core
+        for event in core.take_events():
+            self._send_event(event)
+        return core
+
+    def reset(self, cause: g.ResetCause = g.ResetCause.EXTERNAL) -> None:
+        """A reset (DTR toggle, watchdog): RAM state is lost, EEPROM kept; the servo stops driving."""
+        with self.lock:
+            self._rx.clear()
+            self._boot(cause)
+
+    def _load_eeprom(self):
+        path = self.options.eeprom_path
+        data = getattr(self, "_eeprom", None)
+        if data is None and path and Path(path).exists():
+            try:
+                data = json.loads(Path(path).read_text())
+            except (OSError, ValueError) as exc:
+                raise InputError(f"emulator EEPROM file {path} is unreadable ({exc}): delete it to start fresh") from None
+        if data is None:
+            return None
+        return dict(data["config"]), [FsrCalibration(tuple(c["adc_counts"]), tuple(c["force_mn"]))
+                                      for c in data["calibration"]]
+
+    def _save_eeprom(self) -> None:
+        stored = self.core.eeprom
+        self._eeprom = {"config": stored["config"], "calibration": [c.to_dict() for c in stored["calibration"]]}
+        if self.options.eeprom_path:
+            Path(self.options.eeprom_path).write_text(json.dumps(self._eeprom))
+
+    # -- host -> board ---------------------------------------------------------------------------
+
+    def receive(self, data: bytes) -> None:
+        """Bytes from the host's transmit line; complete frames are handled at once."""
+        with self.lock:
+            for byte in bytes(data):
+                if byte == 0:
+                    if self._rx_overflow:
+                        self.counters.oversize += 1
+                    elif self._rx:
+                        self._frame(bytes(self._rx))
+                    self._rx.clear()
+                    self._rx_overflow = False
+                elif not self._rx_overflow:
+                    self._rx.append(byte)
+                    if len(self._rx) > g.MAX_ENCODED:
+                        self._rx_overflow = True
+                        self._rx.clear()
+
+    def _frame(self, raw: bytes) -> None:
+        c = self.counters
+        try:
+            body = cobs.decode(raw)
+        except cobs.DecodeError:
+            c.bad_cobs += 1
+            return
+        if len(body) < g.HEADER_SIZE + g.CRC_SIZE:
+            c.truncated += 1
+            return
+        if crc16_xmodem(body[:-2]) != int.from_bytes(body[-2:], "little"):
+            c.bad_crc += 1
+            return
+        msg_id, seq, flags = body[0], body[1], body[2]
+        spec = g.MESSAGES_BY_ID.get(msg_id)
+        if spec is None or not spec.is_request:
+            c.unknown_id += 1
+            if spec is None and msg_id < 0x80:
+                self._reply(seq, Reply.nak(g.Status.UNKNOWN_MESSAGE, msg_id), cache=False)
+            return
+        c.frames_ok += 1
+        self.core.note_host_frame()
+        if seq == self._last_seq and self._last_reply is not None:
+            c.retransmitted += 1
+            self._queue(self._last_reply, reply=True)
+            return
+        try:
+            fields = decode_payload(spec, body[g.HEADER_SIZE:-2])
+        except CodecError:
+            self._reply(seq, Reply.nak(g.Status.BAD_LENGTH, 0))
+            return
+        self._reply(seq, self._execute(spec.name, fields))
+
+    def _execute(self, name: str, fields: dict) -> Reply:
+        if name == "identify_request":
+            self._version_ok = fields["schema_hash"] == g.SCHEMA_HASH
+            return Reply("identify_response", self.identity())
+        if not self._version_ok:
+            return Reply.nak(g.Status.VERSION_MISMATCH)
+        if name == "link_stats_get":
+            return Reply("link_stats", dict(vars(self.counters)))
+        reply = self.core.handle(name, fields)
+        if name == "config_save" and reply.name == "ack":
+            self._save_eeprom()
+        for event in self.core.take_events():
+            self._send_event(event)
+        return reply
+
+    def identity(self) -> dict:
+        """The identify_response fields of this board."""
+        options = g.BuildOption.SIMULATED | (g.BuildOption.PRESSURE_SENSOR if self.options.pressure_sensor else 0)
+        major, minor, patch = FIRMWARE_VERSION
+        return {"protocol_major": g.PROTOCOL_MAJOR, "protocol_minor": g.PROTOCOL_MINOR,
+                "schema_hash": g.SCHEMA_HASH, "firmware_major": major, "firmware_minor": minor,
+                "firmware_patch": patch, "board": int(g.Board.EMULATOR), "sensor_count": g.FSR_CHANNELS,
+                "sample_rate_hz": 1000, "build_options": int(options)}
+
+    def _reply(self, seq: int, reply: Reply, cache: bool = True) -> None:
+        fields = dict(reply.fields)
+        if reply.name == "nak":
+            fields = {"status": int(fields["status"]), "detail": int(fields["detail"]) & 0xFF}
+        frame = encode_frame(reply.name, fields, seq, int(g.FrameFlag.REPLY))
+        if cache:
+            self._last_seq, self._last_reply = seq, frame
+        self._queue(frame, reply=True)
+
+    # -- board -> host ---------------------------------------------------------------------------
+
+    def _queue(self, frame: bytes, reply: bool = False) -> None:
+        with self.lock:
+            self._queue_locked(frame, reply)
+
+    def _queue_locked(self, frame: bytes, reply: bool) -> None:
+        if len(self._out) + len(frame) > OUTPUT_LIMIT_BYTES and not reply:
+            self.counters.dropped += 1
+            return
+        self._out += frame
+        self.data_ready.notify_all()
+
+    def _unsolicited(self, name: str, fields: dict) -> None:
+        self._queue(encode_frame(name, fields, self._tx_seq, 0))
+        self._tx_seq = (self._tx_seq + 1) & 0xFF
+
+    def _send_event(self, event) -> None:
+        self._unsolicited("event", {"time_ms": event.t & 0xFFFFFFFF, "event_index": event.index,
+                                    "kind": int(event.kind), "detail": event.detail & 0xFF,
+                                    "value": max(-(1 << 31), min((1 << 31) - 1, event.value))})
+
+    def log(self, level: g.LogLevel, text: str) -> None:
+        with self.lock:
+            self._unsolicited("log", {"level": int(level), "text": text.encode()[:100]})
+
+    def read_output(self, size: int | None = None) -> bytes:
+        """Take up to `size` bytes (all if None) of what the board has sent."""
+        with self.lock:
+            n = len(self._out) if size is None else min(size, len(self._out))
+            data = bytes(self._out[:n])
+            del self._out[:n]
+            return data
+
+    @property
+    def output_waiting(self) -> int:
+        return len(self._out)
+
+    # -- time ------------------------------------------------------------------------------------
+
+    @property
+    def t(self) -> int:
+        """The next sample index (= firmware time in ms)."""
+        return self.core.t
+
+    def step(self, samples: int = 1) -> None:
+        """Advance `samples` ms: physics with the current servo pulse, sensors, one firmware sample."""
+        with self.lock:
+            for _ in range(samples):
+                forces = self.world.step(self._pulse, DT_S)
+                adc = self.sensors.sample(forces, self.world.vacuum_pa, DT_S)
+                result = self.core.step(adc)
+                self._pulse = None if result.servo_cdeg is None else pulse_us(result.servo_cdeg)
+                for event in result.events:
+                    self._send_event(event)
+                if result.telemetry is not None:
+                    tm = dict(result.telemetry)
+                    tm["servo_angle_cdeg"] = max(-32768, min(32767, tm["servo_angle_cdeg"]))
+                    self._unsolicited("telemetry", tm)
+                if self.trace is not None:
+                    result.adc = adc
+                    self.trace.append(result)
+
+    def advance(self, seconds: float) -> None:
+        """Advance simulated time by `seconds` (rounded to whole samples)."""
+        self.step(int(round(seconds / DT_S)))
