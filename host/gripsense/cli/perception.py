@@ -1,0 +1,203 @@
+"""CLI: camera capture, object clouds, the vacuum check, the paper's Fig. 3, and the perception benchmark."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from gripsense.errors import ConfigError, InputError
+
+
+def _vacuum_params(args):
+    from gripsense.vacuum import VacuumParams
+
+    values = {}
+    for item in args.param or ():
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--param {item!r} is not KEY=VALUE: write e.g. --param ransac_distance_m=0.002")
+        try:
+            values[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            values[key] = raw
+    if args.circle:
+        values["circle"] = args.circle
+    if args.com:
+        values["check_com"] = True
+    try:
+        return VacuumParams.paper(**values) if args.paper else VacuumParams.from_dict(values)
+    except TypeError as exc:
+        raise ConfigError(f"vacuum parameters are invalid ({exc}): see `gripsense vacuum-check --help`") from None
+
+
+def _add_vacuum_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--paper", action="store_true", help="the paper's algorithm only (no support, clearance, CoM checks)")
+    p.add_argument("--circle", choices=("hull_centre", "largest"), help="where the circle goes (default hull_centre)")
+    p.add_argument("--com", action="store_true", help="reject suction points far from the centre of mass")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE",
+                   help="any VacuumParams field, e.g. ransac_distance_m=0.002 (repeatable)")
+
+
+def _setup_vacuum_check(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cloud", required=True, help=".npy (N x 3, metres, base frame) or .ply")
+    p.add_argument("--json", action="store_true", help="print the decision as JSON")
+    p.add_argument("--plot", metavar="PNG", help="draw the cloud, planes, hull and circle (like the paper's Fig. 3)")
+    p.add_argument("--viewpoint", metavar="X,Y,Z", help="camera position in the base frame, to orient normals")
+    _add_vacuum_options(p)
+
+
+def _run_vacuum_check(args) -> int:
+    from gripsense.perception.pointcloud import load_cloud
+    from gripsense.vacuum import check
+
+    points = load_cloud(args.cloud)
+    viewpoint = None
+    if args.viewpoint:
+        try:
+            viewpoint = [float(v) for v in args.viewpoint.split(",")]
+            assert len(viewpoint) == 3
+        except (ValueError, AssertionError):
+            raise InputError(f"--viewpoint {args.viewpoint!r} is not X,Y,Z in metres") from None
+    decision = check(points, _vacuum_params(args), viewpoint=viewpoint)
+    if args.json:
+        print(decision.to_json())
+    else:
+        verdict = "vacuum" if decision.suitable else "parallel jaw"
+        print(f"{verdict}: circle {decision.diameter_m * 100:.2f} cm (threshold {decision.threshold_m * 100:.2f} cm), "
+              f"{len(decision.planes)} plane(s), {decision.points} points; {decision.reason}")
+        if decision.grasp_point is not None:
+            g, n = decision.grasp_point, decision.normal
+            print(f"grasp point [{g[0]:.4f}, {g[1]:.4f}, {g[2]:.4f}] m, normal [{n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}]")
+    if args.plot:
+        from gripsense.vacuum.plot import plot_decisions
+
+        path = plot_decisions([(args.cloud, points, decision)], args.plot)
+        print(f"plot written to {path}", file=sys.stderr)
+    return 0
+
+
+def _setup_capture(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--source", default="realsense",
+                   help="realsense[:SERIAL], bag:FILE, frames:PATH or synthetic:OBJECT[:SEED] (default realsense)")
+    p.add_argument("--out", required=True, help="file to write: .npz, or .png for a colour/depth PNG pair")
+    p.add_argument("--count", type=int, default=1, help="frames to save (numbered when more than one)")
+    p.add_argument("--spatial", action="store_true", help="RealSense spatial filter")
+    p.add_argument("--temporal", action="store_true", help="RealSense temporal filter")
+    p.add_argument("--hole-filling", type=int, choices=(0, 1, 2), help="RealSense hole-filling mode")
+    p.add_argument("--decimation", type=int, default=1, help="RealSense decimation magnitude (1 = off)")
+
+
+def _run_capture(args) -> int:
+    from pathlib import Path
+
+    from gripsense.camera import RealSenseFilters, open_camera, save_frame
+
+    filters = RealSenseFilters(args.decimation, args.spatial, args.temporal, args.hole_filling)
+    out = Path(args.out)
+    with open_camera(args.source, filters) as cam:
+        for i in range(args.count):
+            frame = cam.capture()
+            target = out if args.count == 1 else out.with_name(f"{out.stem}_{i:04d}{out.suffix}")
+            path = save_frame(frame, target)
+            valid = float((frame.depth_m > 0).mean())
+            print(f"{path}: {frame.intrinsics.width}x{frame.intrinsics.height}, {valid:.1%} valid depth")
+    return 0
+
+
+def _setup_cloud(p: argparse.ArgumentParser) -> None:
+    p.add_argument("frame", help="a saved frame (.npz or *_color.png), or synthetic:OBJECT[:SEED]")
+    p.add_argument("--out", required=True, help="cloud file to write (.npy or .ply), base frame, metres")
+    p.add_argument("--T-base-camera", dest="T_base_camera", help=".npy 4x4 camera pose (default: the frame's truth)")
+    p.add_argument("--checkpoint", help="Mask R-CNN checkpoint (default $GRIPSENSE_DETECTOR, else the depth segmenter)")
+    p.add_argument("--target", help="class name to keep when Mask R-CNN finds several objects")
+    p.add_argument("--voxel", type=float, help="voxel edge in metres for downsampling")
+
+
+def _run_cloud(args) -> int:
+    import numpy as np
+
+    from gripsense.camera import load_frame, open_camera
+    from gripsense.perception.pointcloud import object_cloud, save_cloud, voxel_downsample
+    from gripsense.perception.segment import segment
+
+    frame = open_camera(args.frame).capture() if args.frame.startswith("synthetic:") else load_frame(args.frame)
+    if args.T_base_camera:
+        try:
+            T = np.load(args.T_base_camera)
+        except (OSError, ValueError) as exc:
+            raise InputError(f"--T-base-camera {args.T_base_camera} is unreadable ({exc}): save a 4x4 .npy") from None
+    elif frame.truth is not None and frame.truth.T_base_camera is not None:
+        T = frame.truth.T_base_camera
+    else:
+        raise InputError("the frame carries no camera pose: give --T-base-camera FILE.npy (4x4, base <- camera)")
+    mask = segment(frame, checkpoint=args.checkpoint, target=args.target)
+    if not mask.any():
+        print("no object found in the frame: nothing written", file=sys.stderr)
+        return 1
+    points = object_cloud(frame, mask, T)
+    if args.voxel:
+        points = voxel_downsample(points, args.voxel)
+    path = save_cloud(points, args.out)
+    print(f"{path}: {len(points)} points from a {int(mask.sum())}-pixel mask")
+    return 0
+
+
+def _setup_fig3(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="fig3.png", help="figure to write (PNG)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--tilt", type=float, default=0.0, help="camera tilt in degrees (0 = straight down)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--checkpoint", help="Mask R-CNN checkpoint for the masks (default: depth segmenter)")
+    _add_vacuum_options(p)
+
+
+def _run_fig3(args) -> int:
+    import math
+
+    from gripsense.perception.fig3 import reproduce
+    from gripsense.vacuum.plot import plot_decisions
+
+    rows = reproduce(args.seed, _vacuum_params(args), checkpoint=args.checkpoint, tilt_rad=math.radians(args.tilt))
+    if args.json:
+        print(json.dumps([r.to_dict() for r in rows], indent=2))
+    else:
+        print(f"{'object':<13} {'mask IoU':>8} {'gripsense':>16} {'paper algorithm':>18} {'paper reports':>16}")
+        for r in rows:
+            d = r.to_dict()
+            rep = d["paper_reported_diameter_m"]
+            print(f"{r.name:<13} {r.mask_iou:8.3f} {('yes' if r.ours.suitable else 'no'):>4} {r.ours.diameter_m * 100:8.2f} cm"
+                  f" {('yes' if r.paper.suitable else 'no'):>5} {r.paper.diameter_m * 100:8.2f} cm"
+                  f" {('yes' if d['paper_reported_suitable'] else 'no'):>5} {('%.2f cm' % (rep * 100)) if rep else '':>9}")
+    plot_decisions([(r.name, r.points, r.ours) for r in rows], args.out,
+                   suptitle="Vacuum suitability on synthetic D435i renders (threshold 3.4 cm)")
+    print(f"figure written to {args.out}", file=sys.stderr)
+    return 0
+
+
+def _setup_bench(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--frames", type=int, default=5, help="frames per object for the timings")
+    p.add_argument("--maskrcnn", choices=("none", "light", "r50", "both"), default="both",
+                   help="which Mask R-CNN forwards to time (untrained weights: the cost is the same)")
+    p.add_argument("--open3d", action="store_true", help="compare with Open3D (pip install open3d first)")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def _run_bench(args) -> int:
+    from gripsense.perception.bench import run_bench
+
+    run_bench(frames=args.frames, maskrcnn=args.maskrcnn, open3d=args.open3d, seed=args.seed)
+    return 0
+
+
+def register(commands) -> None:
+    commands.add("vacuum-check", "decide vacuum or parallel jaw for a base-frame point cloud (paper section II-A)",
+                 _run_vacuum_check, _setup_vacuum_check)
+    commands.add("camera capture", "save RGB-D frames from a RealSense, a recording or the simulator",
+                 _run_capture, _setup_capture)
+    commands.add("perception cloud", "mask a frame's target object and write its base-frame point cloud",
+                 _run_cloud, _setup_cloud)
+    commands.add("perception fig3", "reproduce the paper's Fig. 3 on synthetic renders of the five objects",
+                 _run_fig3, _setup_fig3)
+    commands.add("bench perception", "per-frame latency of mask, cloud and vacuum decision; Open3D comparison",
+                 _run_bench, _setup_bench)

@@ -1,0 +1,128 @@
+"""`gripsense bench perception`: per-frame latency of each perception stage, and Open3D side by side.
+
+Frames are 640x480 synthetic D435i renders of the five objects (rendering is not timed).
+Mask R-CNN is timed with untrained weights, which cost the same as trained ones. Open3D is
+optional (pip install open3d): its segment_plane and remove_statistical_outlier run on the
+same 20,000-point box cloud as gripsense's RANSAC and outlier filter, with the same
+threshold and confidence, and the inlier sets are compared.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from gripsense.camera.synthetic import scene_camera
+from gripsense.objects import OBJECTS
+from gripsense.perception.depth_segment import depth_segment
+from gripsense.perception.geometry import ransac_plane, statistical_inliers
+from gripsense.perception.pointcloud import object_cloud
+from gripsense.vacuum import VacuumParams, check
+
+
+def _timed(fn, repeat: int) -> tuple[float, float, object]:
+    """(median, 90th percentile) seconds of `repeat` calls, and the last result."""
+    times, result = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)), float(np.percentile(times, 90)), result
+
+
+def _row(name: str, median: float, p90: float, note: str = "") -> None:
+    print(f"  {name:<38} {median * 1e3:9.1f} ms  (p90 {p90 * 1e3:7.1f})  {note}", flush=True)
+
+
+def _jaccard(a: np.ndarray, b: np.ndarray) -> float:
+    a, b = set(map(int, a)), set(map(int, b))
+    return len(a & b) / max(1, len(a | b))
+
+
+def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, seed: int = 0) -> dict:
+    import torch
+
+    threads = torch.get_num_threads()
+    print(f"perception benchmark: 640x480 synthetic frames, {frames} per object, torch threads {threads}", flush=True)
+    scenes = {name: [scene_camera(name, seed * 1000 + k).capture() for k in range(frames)] for name in OBJECTS}
+    results: dict = {}
+
+    print("mask", flush=True)
+    all_frames = [f for fs in scenes.values() for f in fs]
+    it = iter(all_frames * 2)
+    med, p90, _ = _timed(lambda: depth_segment(next(it)), len(all_frames))
+    _row("depth segmenter", med, p90)
+    results["depth_segmenter_s"] = med
+    if maskrcnn != "none":
+        from gripsense.perception.detector import Detector, build_model
+
+        archs = ("light", "r50") if maskrcnn == "both" else (maskrcnn,)
+        for arch in archs:
+            torch.manual_seed(0)
+            det = Detector(build_model(arch, len(OBJECTS) + 1), list(OBJECTS), arch)
+            img = all_frames[0].color_rgb
+            det.predict(img, 0.99)   # warm-up
+            med, p90, _ = _timed(lambda: det.predict(img, 0.99), 3 if arch == "light" else 2)
+            _row(f"Mask R-CNN {arch} ({det.model.transform.min_size[0]} px)", med, p90)
+            results[f"maskrcnn_{arch}_s"] = med
+
+    print("point cloud (mask ∩ depth -> base frame)", flush=True)
+    clouds = {}
+    for name, fs in scenes.items():
+        f = fs[0]
+        med, p90, pts = _timed(lambda: object_cloud(f, f.truth.mask, f.truth.T_base_camera), 20)
+        clouds[name] = [object_cloud(g, g.truth.mask, g.truth.T_base_camera) for g in fs]
+        _row(name, med, p90, f"{len(pts)} points")
+        results[f"cloud_{name}_s"] = med
+
+    print("vacuum decision (up to 3 planes)", flush=True)
+    for name, cs in clouds.items():
+        it = iter(cs)
+        med, p90, d = _timed(lambda: check(next(it)), len(cs))
+        _row(name, med, p90, f"{len(d.planes)} planes, {'vacuum' if d.suitable else 'jaw'} {d.diameter_m * 100:.2f} cm")
+        results[f"vacuum_{name}_s"] = med
+
+    params = VacuumParams()
+    rng = np.random.default_rng(seed)
+    box = clouds["box"][0]
+    cloud = box[rng.choice(len(box), min(20000, len(box)), replace=False)]
+    print(f"plane fit and outlier removal on a {len(cloud)}-point box cloud "
+          f"(threshold {params.ransac_distance_m * 1e3:.1f} mm)", flush=True)
+    med, p90, plane = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, params.ransac_confidence), 20)
+    _row("gripsense RANSAC, adaptive + refit", med, p90,
+         f"{plane.iterations} iterations, {len(plane.inliers)} inliers, "
+         f"normal error {np.degrees(np.arccos(min(1, abs(plane.normal[2])))):.2f} deg")
+    results["ransac_adaptive_s"] = med
+    med, p90, forced = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, 1 - 1e-300, 1000), 3)
+    _row("gripsense RANSAC, 1000 hypotheses", med, p90, f"{len(forced.inliers)} inliers")
+    results["ransac_1000_s"] = med
+    face = cloud[plane.inliers]
+    med, p90, keep = _timed(lambda: statistical_inliers(face, params.outlier_neighbours, params.outlier_std_ratio), 10)
+    _row("gripsense statistical outliers (k=20, 2 sd)", med, p90, f"kept {int(keep.sum())} of {len(face)}")
+    results["outliers_s"] = med
+
+    if open3d:
+        try:
+            import open3d as o3d
+        except ImportError:
+            print("  open3d is not installed: pip install open3d (for this benchmark only)", flush=True)
+            return results
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
+        seg = lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=params.ransac_confidence)  # noqa: E731
+        med, p90, (model, inl) = _timed(seg, 20)
+        n = np.asarray(model[:3]) / np.linalg.norm(model[:3])
+        _row(f"Open3D {o3d.__version__} segment_plane, adaptive", med, p90,
+             f"{len(inl)} inliers, normal error {np.degrees(np.arccos(min(1, abs(n[2])))):.2f} deg, "
+             f"inlier Jaccard vs gripsense {_jaccard(inl, plane.inliers):.3f}")
+        results["open3d_segment_plane_s"] = med
+        med, p90, _ = _timed(lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=1.0), 3)
+        _row("Open3D segment_plane, 1000 hypotheses", med, p90)
+        results["open3d_segment_plane_1000_s"] = med
+        fpcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(face))
+        med, p90, (_, kept) = _timed(lambda: fpcd.remove_statistical_outlier(params.outlier_neighbours,
+                                                                                params.outlier_std_ratio), 10)
+        _row("Open3D remove_statistical_outlier", med, p90,
+             f"kept {len(kept)}, Jaccard vs gripsense {_jaccard(kept, np.nonzero(keep)[0]):.3f}")
+        results["open3d_outliers_s"] = med
+    return results
