@@ -171,27 +171,33 @@ static void execute(uint8_t id, uint8_t seq, const union gs_message *m)
     }
 }
 
-/* One frame that passed COBS and CRC (known or unknown id). */
+/* One frame that passed COBS and CRC; `known` when its id is a request this firmware knows. */
 static void handle(const struct gs_frame *f, uint8_t known)
 {
-    if (f->id >= 0x80)
-        return; /* firmware-to-host ids are not requests: a loopback or a crossed wire, never answered */
+    if (!known) {
+        /* Not cached: an unknown id says nothing about the last request. Firmware-to-host ids get no answer. */
+        if (f->id < 0x80) {
+            union gs_message m;
+            m.nak.status = GS_STATUS_UNKNOWN_MESSAGE;
+            m.nak.detail = f->id;
+            gs_app_send(GS_MSG_NAK, f->seq, GS_FRAME_FLAG_REPLY, &m);
+        }
+        return;
+    }
     gs_app.host_seen_ms = gs_app.now_ms;
     gs_app.host_lost = 0;
     if (gs_app.cache_seq == f->seq) {
-        gs_app.retransmitted++;
         /* A save still running has no reply yet; it is sent when the write ends. */
-        if (gs_app.cache_len && !gs_hal_tx(gs_app.cache, gs_app.cache_len))
-            gs_app.dropped++;
-        return;
-    }
-    if (!known) {
-        nak(f->seq, GS_STATUS_UNKNOWN_MESSAGE, f->id);
-        return;
+        if (gs_app.cache_len || gs_app.saving) {
+            gs_app.retransmitted++;
+            if (gs_app.cache_len && !gs_hal_tx(gs_app.cache, gs_app.cache_len))
+                gs_app.dropped++;
+            return;
+        }
     }
     union gs_message m;
     if (gs_decode_payload(f->id, &m, f->payload, f->len) != GS_DECODE_OK) {
-        nak(f->seq, GS_STATUS_BAD_LENGTH, f->len);
+        nak(f->seq, GS_STATUS_BAD_LENGTH, 0);
         return;
     }
     if (f->id == GS_MSG_IDENTIFY_REQUEST) {

@@ -42,7 +42,8 @@ static uint8_t finish(struct gs_rx *rx, struct gs_frame *out)
     out->flags = rx->dec[2];
     out->len = (uint8_t)(body - GS_HEADER_SIZE);
     out->payload = rx->dec + GS_HEADER_SIZE;
-    if (!gs_message_known(out->id)) {
+    /* Only requests are valid here: a firmware-to-host id arriving is a loopback or a crossed wire. */
+    if (out->id >= 0x80 || !gs_message_known(out->id)) {
         rx->stats.unknown_id++;
         return GS_RX_UNKNOWN;
     }

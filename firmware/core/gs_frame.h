@@ -28,7 +28,7 @@ struct gs_frame {
 #define GS_RX_NONE 0      /* nothing complete yet (or an empty frame) */
 #define GS_RX_FRAME 1     /* a frame is ready in *out */
 #define GS_RX_ERROR 2     /* a frame was dropped and counted */
-#define GS_RX_UNKNOWN 3   /* a valid frame with an unknown id: counted, *out filled so it can be nak'ed */
+#define GS_RX_UNKNOWN 3   /* a valid frame whose id is not a request: counted, *out filled so it can be nak'ed */
 
 struct gs_rx {
     uint8_t enc[GS_MAX_ENCODED];

@@ -18,6 +18,8 @@
      eeprom_erase               -> all 0xFF
      eeprom_poke ADDR VALUE     -> corrupt one byte
      state                      -> state S angle A servo US compensations C time T
+     rxraw HEX                  -> bytes into a stand-alone receiver: "f ID SEQ FLAGS HEX" per frame, then
+                                   "rxstats OK BAD_CRC BAD_COBS OVERSIZE TRUNCATED UNKNOWN" (cumulative)
    After each command the bytes the firmware sent come as "tx HEX" (if any). */
 #include <stdio.h>
 #include <stdlib.h>
@@ -167,6 +169,27 @@ static void command(char *line)
         printf("state %u angle %ld servo %ld compensations %u time %lu\n", gs_app.grip.state,
                gs_app.grip.angle_valid ? (long)gs_app.grip.angle : -1L, (long)native_servo_us,
                gs_app.grip.compensations, (unsigned long)gs_app.now_ms);
+    } else if (!strcmp(cmd, "rxraw")) {
+        static struct gs_rx rx;
+        static uint8_t rx_ready;
+        if (!rx_ready) {
+            gs_rx_init(&rx);
+            rx_ready = 1;
+        }
+        int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
+        for (int i = 0; i < n; i++) {
+            struct gs_frame f;
+            uint8_t r = gs_rx_byte(&rx, buf[i], &f);
+            if (r == GS_RX_FRAME || r == GS_RX_UNKNOWN) {
+                printf("f %u %u %u ", f.id, f.seq, f.flags);
+                puthex(f.payload, f.len);
+                printf("\n");
+            }
+        }
+        const struct gs_rx_stats *st = &rx.stats;
+        printf("rxstats %lu %lu %lu %lu %lu %lu\n", (unsigned long)st->frames_ok, (unsigned long)st->bad_crc,
+               (unsigned long)st->bad_cobs, (unsigned long)st->oversize, (unsigned long)st->truncated,
+               (unsigned long)st->unknown_id);
     } else if (!strcmp(cmd, "samples")) {
         long n = arg(&save, 0);
         for (long k = 0; k < n; k++) {

@@ -114,8 +114,11 @@ class NativeCore:
     def send(self, name: str, seq: int, flags: int = 0, **fields) -> list[Message]:
         return self.send_bytes(encode_frame(name, fields, seq, flags))
 
-    def sample(self, adc: list[int], pressure: int = 920, n: int = 1) -> list[Message]:
-        self.cmd("sample " + " ".join(str(int(a)) for a in adc) + f" {pressure} {n}")
+    def sample(self, adc: list[int], n: int = 1) -> list[Message]:
+        """`n` samples of the same nine ADC counts (A0-A7, A8 pressure)."""
+        if len(adc) != 9:
+            raise ValueError(f"a sample has 9 ADC counts, got {len(adc)}")
+        self.cmd("sample " + " ".join(str(int(a)) for a in adc) + f" {n}")
         return self.take()
 
     def poll(self, n: int = 1) -> list[Message]:
