@@ -57,6 +57,7 @@ class BoardOptions:
     ideal_sensors: bool = False
     pressure_sensor: bool = True
     eeprom_path: str | None = None
+    autolift: bool = True          # the world lifts the gripper 0.1 m when the firmware takes grip_lift
     extra: dict = field(default_factory=dict)
 
 
@@ -184,6 +185,8 @@ class EmulatedBoard:
         reply = self.core.handle(name, fields)
         if name == "config_save" and reply.name == "ack":
             self._save_eeprom()
+        if name == "grip_lift" and reply.name == "ack" and self.options.autolift:
+            self.world.start_lift()
         for event in self.core.take_events():
             self._send_event(event)
         return reply

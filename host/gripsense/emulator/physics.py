@@ -51,6 +51,12 @@ SHEAR_DAMPING_RATIO = 0.3             # silicone is lossy (assumption)
 KINETIC_RATIO = 0.8                   # mu_k / mu_s (assumption)
 TEXTURE_SIGMA = 0.10                  # fluctuation of mu_k while sliding (assumption)
 TEXTURE_TAU_S = 0.004
+# Sliding silicone shakes the contact (stick-slip, Schallamach waves): while the object slides, each
+# pad's pressure centre wanders by up to JITTER_M, growing with slip speed up to JITTER_SPEED_M_S
+# (assumption; without it a uniform cylinder sliding steadily would give the FSRs nothing to see).
+JITTER_M = 0.0015
+JITTER_SPEED_M_S = 0.02
+JITTER_TAU_S = 0.003
 # Per-object geometry the catalogue does not hold (assumptions): where the pads grip (pad centre
 # height above the table) and the surface ripple along the object (PET bottle grip ribs).
 GRASP_HEIGHT_M = {"ball": 0.034, "bottle": 0.08, "paper_cup": 0.062, "box": 0.034, "wooden_block": 0.06}
@@ -177,6 +183,7 @@ class World:
         self.cup_on_face = False
         self.vacuum_pa = 0.0
         self._slide_speed = 0.0
+        self._jitter = np.zeros(2)
         self._ku = np.exp(-0.5 * ((SENSOR_U - self.offset_u) / SPREAD_U_M) ** 2)
 
     # -- commands from the arm side --------------------------------------------------------------
@@ -234,7 +241,9 @@ class World:
             return np.zeros(8)
         # shear moment: a tangential load on the pad surface moves the pressure centre along v
         shift = float(np.clip(-self.shear / 2.0 * SHEAR_ARM_M / (normal + 1e-9), -0.01, 0.01))
-        dv = (SENSOR_V[:, None] - (STRIP_V[None, :] + shift))
+        level = JITTER_M * min(1.0, abs(self._slide_speed) / JITTER_SPEED_M_S)
+        jaw_shift = np.repeat(shift + level * self._jitter, 4)
+        dv = (SENSOR_V[:, None] - (STRIP_V[None, :] + jaw_shift[:, None]))
         w = np.exp(-0.5 * (dv / SPREAD_V_M) ** 2) * self._ku[:, None]
         out = np.empty(8)
         for jaw in (slice(0, 4), slice(4, 8)):
@@ -285,6 +294,8 @@ class World:
         if self.lifted and normal <= 0.0 and self.object_z > 0.001:
             self.dropped = True          # it left the pads in the air: it falls
         self._slide_speed = (self.slide - start_slide) / dt
+        a = dt / JITTER_TAU_S
+        self._jitter += -a * self._jitter + math.sqrt(2 * a) * self.rng.standard_normal(2)
 
     def _vacuum(self, dt: float) -> None:
         if self.vacuum_on and self.cup_on_face:

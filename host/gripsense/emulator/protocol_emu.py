@@ -1,19 +1,20 @@
 """pyserial URL handler `emu://`: the emulated gripper board in-process, with a stepped or real-time clock.
 
     emu://?object=bottle&seed=1&mu=0.4                  stepped clock (default)
-    emu://?object=paper_cup&clock=realtime&speed=5      a thread runs the board at 5x real time
+    emu://?object=paper_cup&time=realtime&speed=5      a thread runs the board at 5x real time
 
 Options: object (ball, bottle, paper_cup, box, wooden_block), seed, mu, mass (kg), present (0/1:
 an object between the jaws), ideal (0/1: sensors without spread, noise, hysteresis, drift),
-pressure (0/1: pressure sensor fitted), eeprom (a JSON file that keeps config_save across runs),
-clock (stepped | realtime), speed (real-time factor).
+pressure (0/1: pressure sensor fitted), autolift (0/1, default 1: the world lifts the gripper by
+0.1 m when the firmware accepts grip_lift; with 0 move it yourself), eeprom (a JSON file that keeps config_save across runs),
+time (stepped | realtime: the clock), speed (real-time factor).
 
 The stepped clock: simulated time stands still until the caller advances it through the port
 object, e.g. ``link.port.advance(0.5)``, ``link.port.step(10)`` or
 ``link.port.run_until(lambda board: ..., timeout_s=3.0)``. Requests are answered as soon as they
 are written, at the current sample, so a GripperLink works unchanged (its timeouts are wall
 time, and replies take no simulated time). ``link.port.world`` is the physics (for example
-``link.port.world.start_lift()`` when the simulated arm lifts), ``link.port.board`` the board.
+``link.port.world.move_gripper(dz)`` when the simulated arm moves), ``link.port.board`` the board.
 gripsense.protocol.link adds "gripsense.emulator" to serial.protocol_handler_packages itself;
 other callers do that before serial.serial_for_url.
 """
@@ -29,9 +30,9 @@ from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 from gripsense.emulator.board import BoardOptions, EmulatedBoard
 from gripsense.errors import InputError
 
-OPTIONS = ("object", "seed", "mu", "mass", "present", "ideal", "pressure", "eeprom", "clock", "speed")
-USAGE = ("emu://?object=NAME&seed=N&mu=F&mass=KG&present=0|1&ideal=0|1&pressure=0|1&eeprom=PATH"
-         "&clock=stepped|realtime&speed=F")
+OPTIONS = ("object", "seed", "mu", "mass", "present", "ideal", "pressure", "autolift", "eeprom", "time", "speed")
+USAGE = ("emu://?object=NAME&seed=N&mu=F&mass=KG&present=0|1&ideal=0|1&pressure=0|1&autolift=0|1&eeprom=PATH"
+         "&time=stepped|realtime&speed=F")
 
 
 def parse_url(url: str) -> tuple[BoardOptions, str, float]:
@@ -57,16 +58,17 @@ def parse_url(url: str) -> tuple[BoardOptions, str, float]:
                 opts.mass_kg = float(value)
                 if not 0.0 < opts.mass_kg < 5.0:
                     raise ValueError(f"mass={value} kg must lie in (0, 5)")
-            elif key in ("present", "ideal", "pressure"):
+            elif key in ("present", "ideal", "pressure", "autolift"):
                 if value not in ("0", "1"):
                     raise ValueError(f"{key}={value!r} must be 0 or 1")
-                setattr(opts, {"present": "present", "ideal": "ideal_sensors", "pressure": "pressure_sensor"}[key],
+                setattr(opts, {"present": "present", "ideal": "ideal_sensors", "pressure": "pressure_sensor",
+                         "autolift": "autolift"}[key],
                         value == "1")
             elif key == "eeprom":
                 opts.eeprom_path = value
-            elif key == "clock":
+            elif key == "time":
                 if value not in ("stepped", "realtime"):
-                    raise ValueError(f"clock={value!r} must be stepped or realtime")
+                    raise ValueError(f"time={value!r} must be stepped or realtime")
                 clock = value
             elif key == "speed":
                 speed = float(value)
@@ -157,7 +159,7 @@ class Serial(SerialBase):
         if not self.is_open:
             raise PortNotOpenError()
         if self.clock != "stepped":
-            raise SerialException("this emulator port runs on the real-time clock; open it with clock=stepped to step it")
+            raise SerialException("this emulator port runs on the real-time clock; open it with time=stepped to step it")
 
     # -- pyserial interface ---------------------------------------------------------------------
 
