@@ -214,3 +214,39 @@ def load_servo_calibration(path: str | Path) -> ServoModel:
     if data.get("format") != FILE_FORMAT:
         raise InputError(f"{p}: not a gripsense servo calibration file (format {data.get('format')!r})")
     return ServoModel.from_dict(data)
+
+
+def run_servo_calibration(gripper, prompter, pulses_us, max_angle_cdeg: int | None = None,
+                          settle=None, ask_angle: bool = False) -> ServoCalibration:
+    """Command each pulse width (`gripper.servo_raw`), ask the person for the jaw gap in mm
+    (and the servo angle in degrees if `ask_angle`), then fit. Answers: a number, "s" = skip
+    this pulse, "q" = quit. Pulses the firmware would clamp at `max_angle_cdeg` are skipped."""
+    from gripsense.calibration.fsr_procedure import CalibrationAborted
+    samples: list[ServoSample] = []
+    for pulse in pulses_us:
+        pulse = float(pulse)
+        if not PULSE_RANGE_US[0] <= pulse <= PULSE_RANGE_US[1]:
+            raise InputError(f"servo calibration: pulse {pulse:g} µs is outside {PULSE_RANGE_US[0]:.0f}-{PULSE_RANGE_US[1]:.0f} µs")
+        if max_angle_cdeg is not None and (pulse - 500.0) * 9.0 > max_angle_cdeg:
+            prompter.say(f"pulse {pulse:g} µs: beyond the firmware's max_servo_angle_cdeg={max_angle_cdeg}, skipped")
+            continue
+        gripper.servo_raw(int(round(pulse)))
+        if settle is not None:
+            settle()
+        values = []
+        for what in ("jaw gap between the pads in mm",) + (("servo horn angle in degrees",) if ask_angle else ()):
+            answer = prompter.ask(f"pulse {pulse:g} µs sent: measure the {what} [s = skip, q = quit]").strip().lower()
+            if answer == "q":
+                raise CalibrationAborted("servo calibration: quit by the user; nothing was written")
+            if answer == "s":
+                values = None
+                break
+            try:
+                values.append(float(answer))
+            except ValueError:
+                raise InputError(f"servo calibration: {answer!r} is not a number ({what})") from None
+        if values is None:
+            continue
+        samples.append(ServoSample(pulse, values[0] / 1000.0, values[1] if ask_angle else None))
+        prompter.say(f"  {pulse:g} µs -> {values[0]:.2f} mm")
+    return fit_servo(samples)
