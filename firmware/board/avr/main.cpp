@@ -13,6 +13,16 @@ extern "C" {
 
 static uint16_t last_overruns;
 
+// D13 (PB7, the Mega's LED) is high while the main loop works: its duty cycle is the main loop's
+// share of the CPU, visible on a scope on the real board and measured by the simavr harness.
+static inline void busy(bool on)
+{
+    if (on)
+        PORTB |= _BV(PB7);
+    else
+        PORTB &= (uint8_t)~_BV(PB7);
+}
+
 void setup()
 {
     uint8_t cause = gs_board_reset_cause();
@@ -24,6 +34,7 @@ void setup()
     gs_board_uart_init();
     gs_board_servo_init();
     gs_app_init(cause, GS_BOARD_ATMEGA2560, options);
+    DDRB |= _BV(DDB7);
     gs_board_adc_init();
     // 250 ms: far above the longest main-loop pass (< 1 ms), far below anything a person would notice.
     wdt_enable(WDTO_250MS);
@@ -33,9 +44,12 @@ void loop()
 {
     uint16_t s[GS_BOARD_CHANNELS];
     int16_t c;
-    while ((c = gs_board_uart_getc()) >= 0)
+    while ((c = gs_board_uart_getc()) >= 0) {
+        busy(true);
         gs_app_rx_byte((uint8_t)c);
+    }
     if (gs_board_adc_take(s)) {
+        busy(true);
         gs_app_sample(s);
         uint16_t o = gs_board_adc_overruns();
         if (o != last_overruns) {
@@ -44,5 +58,6 @@ void loop()
         }
     }
     gs_app_poll();
+    busy(false);
     wdt_reset();
 }

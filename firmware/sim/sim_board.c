@@ -1,0 +1,215 @@
+/* simavr wiring for the real gripsense image: every input and output goes through the simulated pins. */
+#include "sim_board.h"
+
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <avr_adc.h>
+#include <avr_eeprom.h>
+#include <avr_ioport.h>
+#include <avr_uart.h>
+#include <sim_elf.h>
+#include <sim_interrupts.h>
+#include <sim_io.h>
+#include <sim_irq.h>
+
+#define F_CPU_HZ 16000000UL
+#define VCC_MV 5000
+
+/* simavr converts a millivolt input as mV * 1023 / AREF, truncating: feed the smallest mV that gives `count`. */
+static uint32_t count_to_mv(uint16_t count)
+{
+    return ((uint32_t)count * VCC_MV + 1022) / 1023;
+}
+
+static void adc_trigger(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    struct sim_board *b = param;
+    union {
+        avr_adc_mux_t mux;
+        uint32_t v;
+    } e = {.v = value};
+    /* simavr 1.6 simulates ADC0-7 only; the Mega's ADC8 (MUX5 in ADCSRB) arrives here as source 8
+       or, where MUX5 is not decoded, as source 0 with MUX5 set: either way feed the pressure count. */
+    uint8_t mux5 = (b->avr->data[0x7B] >> 3) & 1; /* ADCSRB bit MUX5 */
+    unsigned src = e.mux.src;
+    b->conversions++;
+    if (mux5 || src >= 8) {
+        avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + (src & 7)),
+                      count_to_mv(b->adc_counts[8]));
+        return;
+    }
+    if (src == 0)
+        b->adc_rounds++;
+    avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + src), count_to_mv(b->adc_counts[src]));
+}
+
+static void servo_pin(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    struct sim_board *b = param;
+    if (value && !b->servo_high) {
+        b->servo_high = 1;
+        b->servo_rise_cycle = b->avr->cycle;
+    } else if (!value && b->servo_high) {
+        b->servo_high = 0;
+        uint64_t width = b->avr->cycle - b->servo_rise_cycle;
+        b->last_width_ns = (uint32_t)(width * 1000000000ULL / F_CPU_HZ);
+        if (b->npulses < SIM_PULSES_MAX) {
+            b->pulses[b->npulses].rise_us = b->servo_rise_cycle / (F_CPU_HZ / 1000000);
+            b->pulses[b->npulses].width_ns = b->last_width_ns;
+            b->npulses++;
+        }
+    }
+}
+
+static void busy_pin(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    ((struct sim_board *)param)->busy_pin = value ? 1 : 0;
+}
+
+static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    struct sim_board *b = param;
+    if (b->tx_len < SIM_TX_MAX)
+        b->tx[b->tx_len++] = (uint8_t)value;
+    b->tx_total++;
+}
+
+static void uart_xon(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)value;
+    ((struct sim_board *)param)->xoff = 0;
+}
+
+static void uart_xoff(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)value;
+    ((struct sim_board *)param)->xoff = 1;
+}
+
+/* simavr 1.6's Mega maps ADC8 (MUX5 set) to source 8, past its 8 stored inputs (it reads another
+   field). Map it onto the ADC0 input instead: adc_trigger feeds the pressure count there for that
+   one conversion, and A0's own count again when A0 is converted next. */
+static void map_adc8(struct sim_board *b)
+{
+    for (avr_io_t *io = b->avr->io_port; io; io = io->next) {
+        if (io->kind && !strcmp(io->kind, "adc")) {
+            avr_adc_t *adc = (avr_adc_t *)io;
+            adc->muxmode[32].kind = ADC_MUX_SINGLE;
+            adc->muxmode[32].src = 0;
+        }
+    }
+}
+
+static void strap_simulated(struct sim_board *b)
+{
+    /* D4 (PG5) held low tells the image it runs in the harness (BuildOption.simulated). */
+    avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('G'), IOPORT_IRQ_PIN5), 0);
+}
+
+int sim_board_init(struct sim_board *b, const char *elf_path)
+{
+    elf_firmware_t fw;
+    memset(&fw, 0, sizeof fw);
+    if (elf_read_firmware(elf_path, &fw) != 0) {
+        fprintf(stderr, "gs_sim: cannot read %s as an AVR ELF\n", elf_path);
+        return -1;
+    }
+    /* Arduino ELFs carry no .mmcu section: name the part and its clock here. */
+    strcpy(fw.mmcu, "atmega2560");
+    fw.frequency = F_CPU_HZ;
+    b->avr = avr_make_mcu_by_name(fw.mmcu);
+    if (!b->avr) {
+        fprintf(stderr, "gs_sim: this simavr has no atmega2560\n");
+        return -1;
+    }
+    avr_init(b->avr);
+    /* simavr reports what it loaded on stdout, which carries the lock-step answers: send it to stderr. */
+    fflush(stdout);
+    int saved = dup(STDOUT_FILENO);
+    dup2(STDERR_FILENO, STDOUT_FILENO);
+    avr_load_firmware(b->avr, &fw);
+    fflush(stdout);
+    dup2(saved, STDOUT_FILENO);
+    close(saved);
+    b->avr->vcc = b->avr->avcc = b->avr->aref = VCC_MV;
+    map_adc8(b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_OUT_TRIGGER), adc_trigger, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_PIN5), servo_pin, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_PIN7), busy_pin, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_out, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), uart_xon, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), uart_xoff, b);
+    uint32_t flags = 0;
+    avr_ioctl(b->avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+    flags &= ~(uint32_t)(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+    avr_ioctl(b->avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+    strap_simulated(b);
+    for (int i = 0; i < SIM_ADC_CHANNELS; i++)
+        b->adc_counts[i] = 0;
+    b->adc_counts[8] = 921; /* 4.5 V: atmospheric pressure on the vacuum sensor */
+    return 0;
+}
+
+uint64_t sim_board_time_us(const struct sim_board *b)
+{
+    return b->avr->cycle / (F_CPU_HZ / 1000000);
+}
+
+void sim_board_run_us(struct sim_board *b, uint64_t us)
+{
+    avr_t *avr = b->avr;
+    uint64_t target = avr->cycle + us * (F_CPU_HZ / 1000000);
+    while (avr->cycle < target) {
+        if (!b->xoff && b->rx_tail != b->rx_head) {
+            avr_raise_irq(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT), b->rx_queue[b->rx_tail]);
+            b->rx_tail = (b->rx_tail + 1) % sizeof b->rx_queue;
+        }
+        uint64_t before = avr->cycle;
+        uint8_t in_isr = avr->interrupts.running_ptr > 0;
+        uint8_t busy = b->busy_pin;
+        b->state = avr_run(avr);
+        uint64_t dt = avr->cycle - before;
+        b->cycles_total += dt;
+        if (in_isr)
+            b->cycles_isr += dt;
+        else if (busy)
+            b->cycles_busy += dt;
+        if (b->state == cpu_Done || b->state == cpu_Crashed)
+            break;
+    }
+}
+
+void sim_board_rx(struct sim_board *b, const uint8_t *data, uint32_t len)
+{
+    for (uint32_t i = 0; i < len; i++) {
+        uint32_t next = (b->rx_head + 1) % sizeof b->rx_queue;
+        if (next == b->rx_tail)
+            break; /* the host side of a real line would block; here the excess is dropped */
+        b->rx_queue[b->rx_head] = data[i];
+        b->rx_head = next;
+    }
+}
+
+void sim_board_reset(struct sim_board *b)
+{
+    avr_reset(b->avr);
+    /* Reset pin: the external-reset flag, as the board sees after a DTR toggle. */
+    b->avr->data[0x54] |= 1 << 1; /* MCUSR.EXTRF */
+    b->busy_pin = 0;
+    b->servo_high = 0;
+    strap_simulated(b);
+}
+
+int sim_board_eeprom(struct sim_board *b, uint8_t *data, uint32_t size, int write)
+{
+    avr_eeprom_desc_t d = {.ee = data, .offset = 0, .size = size};
+    return avr_ioctl(b->avr, write ? AVR_IOCTL_EEPROM_SET : AVR_IOCTL_EEPROM_GET, &d);
+}

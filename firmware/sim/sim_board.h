@@ -1,0 +1,49 @@
+/* The simulated Mega 2560 around the real ELF: ADC inputs, servo pulse capture, UART bridge, CPU accounting. */
+#ifndef SIM_BOARD_H
+#define SIM_BOARD_H
+
+#include <stdint.h>
+
+#include <sim_avr.h>
+
+#define SIM_ADC_CHANNELS 9   /* A0-A7 FSRs, A8 pressure */
+#define SIM_TX_MAX (1 << 20)
+#define SIM_PULSES_MAX 4096
+
+struct sim_pulse {
+    uint64_t rise_us;   /* time of the rising edge since power-up */
+    uint32_t width_ns;  /* high time */
+};
+
+struct sim_board {
+    avr_t *avr;
+    uint16_t adc_counts[SIM_ADC_CHANNELS];   /* what each channel should convert to */
+    uint64_t adc_rounds;                     /* conversions started on A0 (one per sample) */
+    uint64_t conversions;
+    uint8_t rx_queue[1 << 16];
+    uint32_t rx_head, rx_tail;
+    uint8_t xoff;
+    uint8_t tx[SIM_TX_MAX];
+    uint32_t tx_len;
+    uint64_t tx_total;
+    uint64_t servo_rise_cycle;
+    uint8_t servo_high;
+    struct sim_pulse pulses[SIM_PULSES_MAX];
+    uint32_t npulses;
+    uint32_t last_width_ns;                  /* the latest complete pulse, 0 = none yet */
+    uint8_t busy_pin;
+    uint64_t cycles_isr, cycles_busy, cycles_total;
+    int state;                               /* last avr_run state */
+};
+
+/* Loads the ELF and wires everything; returns 0 on success (an error is printed). */
+int sim_board_init(struct sim_board *b, const char *elf_path);
+/* Runs until `us` microseconds of simulated time have passed. */
+void sim_board_run_us(struct sim_board *b, uint64_t us);
+void sim_board_rx(struct sim_board *b, const uint8_t *data, uint32_t len);
+/* A reset through the reset pin (what opening the USB serial port does to a real Mega). */
+void sim_board_reset(struct sim_board *b);
+uint64_t sim_board_time_us(const struct sim_board *b);
+int sim_board_eeprom(struct sim_board *b, uint8_t *data, uint32_t size, int write);
+
+#endif
