@@ -1,0 +1,230 @@
+"""`gripsense grasp ...`, `gripsense dataset synth-grasp|grasp-add` and `gripsense bench grasp`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _threads(args) -> None:
+    if getattr(args, "threads", None):
+        import torch
+        torch.set_num_threads(args.threads)
+
+
+def _split(args):
+    from gripsense.grasp.dataset import GraspDataset
+    dataset = GraspDataset.load(args.dataset)
+    return dataset, *dataset.split(args.test_fraction, args.split_seed)
+
+
+def _add_split(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dataset", required=True, type=Path, help="grasp dataset (.npz from `dataset synth-grasp`)")
+    p.add_argument("--test-fraction", type=float, default=0.2, help="share of captures held out (default 0.2)")
+    p.add_argument("--split-seed", type=int, default=0, help="seed of the train/test split by capture")
+
+
+def _add_training(p: argparse.ArgumentParser, epochs: int = 500) -> None:
+    p.add_argument("--epochs", type=int, default=epochs)
+    p.add_argument("--batch-size", type=int, default=45)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--weight-decay", type=float, default=1e-4)
+    p.add_argument("--width", type=float, default=1.0, help="channel multiplier (1.0 = the paper's network)")
+    p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batches and dataset A's signs")
+    p.add_argument("--eval-every", type=int, default=10, help="epochs between test evaluations")
+    p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1 ...")
+    p.add_argument("--bf16", action="store_true", help="bfloat16 autocast (AMX CPUs, recent GPUs)")
+    p.add_argument("--threads", type=int, default=None, help="CPU threads for PyTorch")
+
+
+def _train_config(args, **overrides):
+    from gripsense.grasp.train import TrainConfig
+    fields = dict(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, weight_decay=args.weight_decay,
+                  width=args.width, seed=args.seed, eval_every=args.eval_every, device=args.device, bf16=args.bf16)
+    fields.update(overrides)
+    return TrainConfig(**fields)
+
+
+# --- dataset ---------------------------------------------------------------------------------
+
+def _setup_synth(p):
+    p.add_argument("--out", required=True, type=Path, help="where to write the dataset (.npz)")
+    p.add_argument("--captures", type=int, default=60, help="captures before augmentation (default 60, 12 per object)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--points", type=int, default=1024, help="points per cloud (the paper: 1024)")
+    p.add_argument("--no-augment", action="store_true", help="skip the ±35° / 5° rotation copies")
+    p.add_argument("--no-noise", action="store_true", help="render exact depth")
+
+
+def _run_synth(args):
+    from gripsense.grasp.synth import synthesize
+    data = synthesize(args.captures, args.seed, args.points, noise=not args.no_noise,
+                      progress=lambda s: print(s, file=sys.stderr))
+    if not args.no_augment:
+        data = data.augment()
+    data.save(args.out)
+    print(f"wrote {args.out}: {len(data)} samples from {args.captures} captures, {args.points} points each")
+    return 0
+
+
+def _setup_add(p):
+    p.add_argument("--dataset", required=True, type=Path, help="dataset to append to (created if missing)")
+    p.add_argument("--cloud", required=True, type=Path, help="object cloud (.npy N x 3 m, base frame, or .ply)")
+    p.add_argument("--tcp", required=True, nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH", "YAW"),
+                   help="the TCP pose the arm reports at the grasp, in mm and degrees (xArm convention)")
+    p.add_argument("--object", default="unknown", help="object label")
+    p.add_argument("--points", type=int, default=1024)
+    p.add_argument("--seed", type=int, default=0, help="seed of the resampling to --points")
+
+
+def _run_add(args):
+    import numpy as np
+
+    from gripsense.grasp.dataset import GraspDataset
+    from gripsense.grasp.real import annotated_sample
+    from gripsense.perception.pointcloud import load_cloud
+
+    sample = annotated_sample(load_cloud(args.cloud), args.tcp, args.object, args.points, args.seed)
+    if args.dataset.exists():
+        existing = GraspDataset.load(args.dataset)
+        sample.capture[:] = existing.capture.max() + 1 if len(existing) else 0
+        sample = GraspDataset.concatenate([existing, sample])
+    sample.save(args.dataset)
+    q = np.round(sample.quaternion[-1], 4).tolist()
+    print(f"{args.dataset}: {len(sample)} samples; added {args.object} with grasp {q}")
+    return 0
+
+
+# --- grasp -----------------------------------------------------------------------------------
+
+def _setup_train(p):
+    _add_split(p)
+    p.add_argument("--out", required=True, type=Path, help="run folder: model.pt, history.json, loss.png")
+    p.add_argument("--arch", default="pointnet2", choices=["pointnet", "pointnet2", "pointnet2-msg"])
+    p.add_argument("--head", default="quat", choices=["quat", "6d"], help="quaternion (paper) or 6-D rotation")
+    p.add_argument("--loss", default="geodesic", choices=["euclidean", "geodesic"])
+    p.add_argument("--variant", default="B", choices=["A", "B"], help="A: random signs, B: real part >= 0")
+    p.add_argument("--symmetric", action="store_true", help="loss to the nearest equivalent grasp (jaw flip)")
+    _add_training(p)
+
+
+def _run_train(args):
+    _threads(args)
+    from gripsense.grasp.train import train
+    _, train_set, test_set = _split(args)
+    config = _train_config(args, architecture=args.arch, head=args.head, loss=args.loss, variant=args.variant,
+                           symmetric=args.symmetric)
+    result = train(config, train_set, test_set, out_dir=args.out, progress=lambda s: print(s, file=sys.stderr))
+    if result.errors is not None:
+        e = result.errors
+        print(f"test error: mean {e['mean_deg']:.2f}°, median {e['median_deg']:.2f}°, symmetric-aware mean "
+              f"{e['symmetric_mean_deg']:.2f}°, position {e['position_mean_mm']:.1f} mm; checkpoint {result.checkpoint}")
+    return 0
+
+
+def _setup_eval(p):
+    _add_split(p)
+    p.add_argument("--checkpoint", default=None, help="model file, or 'pca' (default: the shipped checkpoint)")
+    p.add_argument("--all", action="store_true", help="evaluate on the whole dataset, not its test split")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--threads", type=int, default=None)
+
+
+def _run_eval(args):
+    _threads(args)
+    from gripsense.grasp.evaluate import evaluate_model
+    from gripsense.grasp.predict import resolve_model
+    dataset, _, test_set = _split(args)
+    model = resolve_model(args.checkpoint)
+    errors = evaluate_model(model, dataset if args.all else test_set)
+    name = "pca" if model is None else str(model.path)
+    if args.json:
+        print(json.dumps({"model": name, **errors.to_dict()}))
+    else:
+        print(f"{name} on {errors.samples} samples: mean {errors.mean_deg:.2f}°, median {errors.median_deg:.2f}°, "
+              f"symmetric-aware mean {errors.symmetric_mean_deg:.2f}° / median {errors.symmetric_median_deg:.2f}°, "
+              f"position {errors.position_mean_mm:.1f} mm")
+        for obj, err in errors.per_object_mean_deg.items():
+            print(f"  {obj:>13}: {err:.2f}°")
+    return 0
+
+
+def _setup_predict(p):
+    p.add_argument("--cloud", required=True, type=Path, help=".npy (N x 3, metres, base frame) or .ply")
+    p.add_argument("--checkpoint", default=None, help="model file, or 'pca' (default: the shipped checkpoint)")
+    p.add_argument("--json", action="store_true", help="print {quaternion [w,x,y,z], position [x,y,z] m, source}")
+
+
+def _run_predict(args):
+    from gripsense.errors import InputError
+    from gripsense.grasp.predict import predict_grasp
+    from gripsense.perception.pointcloud import load_cloud
+    if not args.cloud.is_file():
+        raise InputError(f"cloud file {args.cloud}: no such file; save one as .npy (N x 3, metres)")
+    prediction = predict_grasp(load_cloud(args.cloud), args.checkpoint)
+    if args.json:
+        print(json.dumps(prediction.to_dict()))
+    else:
+        q, p = prediction.quaternion_wxyz, prediction.position_m
+        print(f"{prediction.source}: quaternion [w x y z] = [{q[0]:.4f} {q[1]:.4f} {q[2]:.4f} {q[3]:.4f}], "
+              f"position = [{p[0]:.4f} {p[1]:.4f} {p[2]:.4f}] m")
+    return 0
+
+
+def _setup_table1(p):
+    _add_split(p)
+    p.add_argument("--out", required=True, type=Path, help="folder for the eight runs, table1.json/.txt, curves")
+    p.add_argument("--jobs", type=int, default=1, help="runs trained at once (processes)")
+    p.add_argument("--extras", action="store_true", help="add the rows beyond the paper (symmetric, 6-D)")
+    _add_training(p)
+
+
+def _run_table1(args):
+    _threads(args)
+    from gripsense.grasp.table1 import format_table1, plot_table1_curves, run_table1
+    _, train_set, test_set = _split(args)
+    results = run_table1(train_set, test_set, _train_config(args), args.out, jobs=args.jobs, extras=args.extras,
+                         progress=lambda s: print(s, file=sys.stderr))
+    text = format_table1(results)
+    header = (f"dataset {args.dataset} ({len(train_set)} train / {len(test_set)} test samples), epochs {args.epochs}, "
+              f"width {args.width}, batch {args.batch_size}, device {next(iter(results.values()))['device']}")
+    (args.out / "table1.txt").write_text(header + "\n" + text + "\n")
+    plot_table1_curves(results, args.out / "loss_curves.png")
+    print(header)
+    print(text)
+    print(f"curves: {args.out / 'loss_curves.png'}")
+    return 0
+
+
+# --- bench -----------------------------------------------------------------------------------
+
+def _setup_bench(p):
+    p.add_argument("--threads", type=int, default=2, help="PyTorch CPU threads (default 2)")
+    p.add_argument("--allocator", default="jemalloc", choices=["jemalloc", "default"],
+                   help="restart under jemalloc (libjemalloc2) or keep glibc's allocator")
+    p.add_argument("--repeats", type=int, default=3, help="timed training steps per model")
+    p.add_argument("--dataset", type=Path, default=None,
+                   help="grasp dataset for the test errors (default: 20 fresh synthetic captures, seed 99)")
+    p.add_argument("--models", nargs="*", default=None,
+                   help="checkpoints to test (default: the shipped one) - PCA is always tested")
+    p.add_argument("--skip-training", action="store_true", help="leave out the batch-45 training steps")
+
+
+def _run_bench(args):
+    from gripsense.grasp.bench import run_bench
+    return run_bench(args)
+
+
+def register(commands) -> None:
+    commands.add("dataset synth-grasp", "annotated grasp clouds from the synthetic camera (augmented ±35°)",
+                 _run_synth, _setup_synth)
+    commands.add("dataset grasp-add", "append a real capture: its cloud and the TCP pose jogged to the grasp",
+                 _run_add, _setup_add)
+    commands.add("grasp train", "train a PointNet / PointNet++ grasp network", _run_train, _setup_train)
+    commands.add("grasp eval", "test errors of a checkpoint or the PCA grasp", _run_eval, _setup_eval)
+    commands.add("grasp predict", "grasp pose for a cloud file", _run_predict, _setup_predict)
+    commands.add("grasp table1", "train the paper's eight models and print Table I", _run_table1, _setup_table1)
+    commands.add("bench grasp", "grasp network speed and accuracy against the popular PointNet++",
+                 _run_bench, _setup_bench)

@@ -1,0 +1,104 @@
+"""The synthetic annotation rule: the grasp a person would choose for a catalogue object.
+
+A top-down grasp (TCP z = -base z), the jaws closing across the object's narrowest horizontal
+extent, the TCP at the centre of the object's top, `grasp_depth_m(spec)` below it. Labels are
+canonical, so that one cloud never has two labels:
+- the jaw is symmetric under 180° about its approach axis: of the two closing directions the
+  one pointing into the base's +x half-plane is used (closing-axis yaw in [-90°, 90°));
+- rotationally symmetric objects (sphere, cylinder, frustum: yaw order 0) close along base x;
+- a box with a square footprint (yaw order 4) takes the closing yaw in [-45°, 45°).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from gripsense.grasp.rotations import canonical_real_part, from_rotation, quat_multiply, z_rotation_wxyz
+from gripsense.objects import ObjectSpec
+
+GRASP_DEPTH_M = 0.025   # how far below the top the jaw centre goes, at most
+_SQUARE_TOLERANCE_M = 1e-6
+
+
+@dataclass(frozen=True)
+class GraspLabel:
+    """One annotated grasp: orientation [w, x, y, z] (base frame), TCP position (m)."""
+
+    quaternion_wxyz: np.ndarray
+    position_m: np.ndarray
+    yaw_order: int
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["quaternion_wxyz"] = self.quaternion_wxyz.tolist()
+        d["position_m"] = self.position_m.tolist()
+        return d
+
+
+def yaw_order(spec: ObjectSpec) -> int:
+    """How many yaw rotations map the object onto itself: 0 for continuous symmetry."""
+    if spec.shape in ("sphere", "cylinder", "frustum"):
+        return 0
+    sx, sy, _ = spec.size_m
+    return 4 if abs(sx - sy) <= _SQUARE_TOLERANCE_M else 2
+
+
+def grasp_depth_m(spec: ObjectSpec) -> float:
+    """Jaw centre below the object's top: GRASP_DEPTH_M, or half the height for low objects."""
+    return min(GRASP_DEPTH_M, 0.5 * spec.top_height_m)
+
+
+def top_down_quaternion(closing_yaw_rad) -> np.ndarray:
+    """[w, x, y, z] of the top-down TCP whose closing axis (TCP y) has yaw `closing_yaw_rad`."""
+    a = np.asarray(closing_yaw_rad, dtype=float)
+    y = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], -1)
+    z = np.broadcast_to(np.array([0.0, 0.0, -1.0]), y.shape)
+    x = np.cross(y, z)
+    return from_rotation(Rotation.from_matrix(np.stack([x, y, z], -1)))
+
+
+def closing_yaw(q_wxyz: np.ndarray) -> np.ndarray:
+    """Yaw in the base x-y plane of the TCP closing axis (TCP y)."""
+    m = Rotation.from_quat(np.asarray(q_wxyz, dtype=float), scalar_first=True).as_matrix()
+    return np.arctan2(m[..., 1, 1], m[..., 0, 1])
+
+
+def canonical_grasp(q_wxyz: np.ndarray, order: int) -> np.ndarray:
+    """The canonical representative (see the module doc) of the grasp q for an object of
+    yaw order `order` (0, 2 or 4); real part non-negative with the tie broken as in eq. 3's extension."""
+    q = np.asarray(q_wxyz, dtype=float)
+    yaw = closing_yaw(q)
+    if order == 0:
+        target = np.zeros_like(yaw)
+    else:
+        # The jaw alone repeats every 180°; a square footprint every 90°.
+        period = np.pi / 2 if order == 4 else np.pi
+        target = (yaw + period / 2) % period - period / 2
+    # Turning the grasp about the vertical by a symmetry step leaves it equivalent; for a
+    # top-down grasp a 180° turn is exactly the jaw flip.
+    q = quat_multiply(z_rotation_wxyz(target - yaw), q)
+    # Grasps that are not top-down (real captures, order 2): of q and its jaw flip, the one
+    # whose closing axis points into +x.
+    flip = np.cos(closing_yaw(q)) < -1e-9
+    if np.any(flip):
+        flipped = quat_multiply(q, np.array([0.0, 0.0, 0.0, 1.0]))
+        q = np.where(np.asarray(flip)[..., None], flipped, q)
+    return canonical_real_part(q)
+
+
+def annotate(placement) -> GraspLabel:
+    """The rule's grasp for a `Placement` (spec, x_m, y_m, yaw_rad) on the table (z = 0)."""
+    spec: ObjectSpec = placement.spec
+    order = yaw_order(spec)
+    if order == 0:
+        yaw = 0.0
+    else:
+        sx, sy, _ = spec.size_m
+        # Close across the narrower side: along the object's local x if it is the narrower.
+        yaw = placement.yaw_rad + (0.0 if sx <= sy else np.pi / 2)
+    q = canonical_grasp(top_down_quaternion(yaw), order)
+    position = np.array([placement.x_m, placement.y_m, spec.top_height_m - grasp_depth_m(spec)])
+    return GraspLabel(q, position, order)

@@ -1,0 +1,70 @@
+"""Saving and loading trained grasp networks, with what they were trained on and how well."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gripsense.errors import ConfigError
+from gripsense.grasp.models import ModelConfig, build_model
+
+FORMAT = "gripsense-grasp-model"
+FORMAT_VERSION = 1
+
+
+@dataclass
+class GraspModel:
+    """A network in eval mode with its configuration and training record."""
+
+    network: object
+    config: ModelConfig
+    record: dict = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def source(self) -> str:
+        return "pointnet" if self.config.architecture == "pointnet" else "pointnet2"
+
+
+def save_checkpoint(path: str | Path, network, config: ModelConfig, record: dict) -> Path:
+    import torch
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu() for k, v in network.state_dict().items()}
+    payload = {"format": FORMAT, "version": FORMAT_VERSION, "model": config.to_dict(),
+               "state_dict": state, "record": record}
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    path.write_bytes(buffer.getvalue())
+    return path
+
+
+def load_checkpoint(path: str | Path, device: str = "cpu") -> GraspModel:
+    """A GraspModel from `path`; a ConfigError names what is missing or incompatible."""
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"grasp checkpoint {path}: no such file; train one with `gripsense grasp train` "
+                          "or unset it to use the shipped default")
+    try:
+        payload = torch.load(path, map_location=device, weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch raises many types for a bad file
+        raise ConfigError(f"grasp checkpoint {path}: unreadable ({type(exc).__name__}); "
+                          "it is not a file written by `gripsense grasp train`") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ConfigError(f"grasp checkpoint {path}: not a gripsense grasp model")
+    if payload.get("version") != FORMAT_VERSION:
+        raise ConfigError(f"grasp checkpoint {path}: format version {payload.get('version')}, "
+                          f"this gripsense reads {FORMAT_VERSION}; retrain it")
+    try:
+        config = ModelConfig(**payload["model"])
+        network = build_model(config)
+        network.load_state_dict(payload["state_dict"])
+    except (TypeError, ValueError, RuntimeError, KeyError) as exc:
+        raise ConfigError(f"grasp checkpoint {path}: does not match this gripsense's networks "
+                          f"({str(exc).splitlines()[0][:120]}); retrain it") from None
+    network.to(device).eval()
+    return GraspModel(network, config, payload.get("record", {}), path)

@@ -1,0 +1,50 @@
+"""Test errors of a grasp model (or the PCA baseline) on a grasp dataset."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+from gripsense.grasp.pca import pca_orientation
+from gripsense.grasp.position import grasp_position
+from gripsense.grasp.rotations import geodesic_deg, symmetric_error_deg
+
+
+@dataclass
+class GraspErrors:
+    """Errors in degrees: `geodesic` is the paper's eq. 2 against the canonical label,
+    `symmetric` the error to the nearest equivalent grasp (jaw flip, object symmetry)."""
+
+    samples: int
+    mean_deg: float
+    median_deg: float
+    symmetric_mean_deg: float
+    symmetric_median_deg: float
+    position_mean_mm: float
+    per_object_mean_deg: dict
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def grasp_errors(q_pred: np.ndarray, dataset, positions: np.ndarray | None = None) -> GraspErrors:
+    plain = geodesic_deg(q_pred, dataset.quaternion)
+    symmetric = symmetric_error_deg(q_pred, dataset.quaternion, dataset.yaw_order)
+    pos = (1000.0 * np.linalg.norm(positions - dataset.position, axis=1).mean()
+           if positions is not None and len(dataset) else float("nan"))
+    per_object = {str(n): float(plain[dataset.object_name == n].mean()) for n in np.unique(dataset.object_name)}
+    return GraspErrors(len(dataset), float(plain.mean()), float(np.median(plain)), float(symmetric.mean()),
+                       float(np.median(symmetric)), float(pos), per_object)
+
+
+def evaluate_model(model, dataset) -> GraspErrors:
+    """Errors of a GraspModel, or of the PCA grasp when `model` is None."""
+    if model is None:
+        q = np.stack([pca_orientation(p) for p in dataset.points])
+    else:
+        from gripsense.grasp.predict import predict_orientations
+        # The raw output: the paper's eq. 2 is taken on what the network says.
+        q = predict_orientations(model, dataset.points, canonical=False)
+    positions = np.stack([grasp_position(p, v) for p, v in zip(dataset.points, q)]) if len(dataset) else None
+    return grasp_errors(q, dataset, positions)

@@ -1,0 +1,102 @@
+"""Grasp prediction for the pick pipeline: cloud in, parallel-jaw orientation and position out."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from gripsense.errors import ConfigError
+from gripsense.grasp.annotate import canonical_grasp
+from gripsense.grasp.checkpoint import GraspModel, load_checkpoint
+from gripsense.grasp.dataset import check_cloud, normalise, resample
+from gripsense.grasp.pca import pca_orientation
+from gripsense.grasp.position import grasp_position
+
+CHECKPOINT_ENV = "GRIPSENSE_GRASP_CHECKPOINT"   # a path, or "pca" to use the analytic grasp
+DEFAULT_CHECKPOINT = "pointnet2_default.pt"
+_RESAMPLE_SEED = 0
+
+
+@dataclass(frozen=True)
+class GraspPrediction:
+    """A parallel-jaw grasp in the arm base frame: TCP orientation and position (m)."""
+
+    quaternion_wxyz: np.ndarray   # (4,), unit, real part >= 0
+    position_m: np.ndarray        # (3,)
+    source: str                   # "pointnet2", "pointnet" or "pca"
+
+    def to_dict(self) -> dict:
+        return {"quaternion": [float(v) for v in self.quaternion_wxyz],
+                "position": [float(v) for v in self.position_m], "source": self.source}
+
+
+def shipped_checkpoint() -> Path | None:
+    """The default checkpoint that ships with gripsense, if this install has it."""
+    path = Path(str(resources.files("gripsense") / "data" / "grasp" / DEFAULT_CHECKPOINT))
+    return path if path.is_file() else None
+
+
+@lru_cache(maxsize=4)
+def _cached(path: str) -> GraspModel:
+    return load_checkpoint(path)
+
+
+def resolve_model(model=None) -> GraspModel | None:
+    """The network to use (None = the PCA fallback): `model` may be a GraspModel, a checkpoint
+    path, "pca", or None for $GRIPSENSE_GRASP_CHECKPOINT, else the shipped checkpoint."""
+    if isinstance(model, GraspModel):
+        return model
+    if model is None:
+        model = os.environ.get(CHECKPOINT_ENV) or shipped_checkpoint()
+        if model is None:
+            return None
+    if str(model).lower() in ("pca", "none"):
+        return None
+    if not isinstance(model, (str, Path)):
+        raise ConfigError(f"grasp model: expected a checkpoint path, 'pca' or a GraspModel, got {type(model).__name__}")
+    return _cached(str(Path(model).resolve()))
+
+
+def predict_orientations(model: GraspModel, clouds: np.ndarray, batch_size: int = 64,
+                         canonical: bool = True) -> np.ndarray:
+    """(B, 4) unit quaternions for (B, N, 3) base-frame clouds of the model's point count; with
+    `canonical`, each is the canonical one of its jaw-flip pair (closing axis into +x, w >= 0)."""
+    import torch
+
+    from gripsense.grasp.losses import output_to_quaternion
+
+    device = next(model.network.parameters()).device
+    out = []
+    with torch.inference_mode():
+        for start in range(0, len(clouds), batch_size):
+            normalised, _, _ = normalise(clouds[start:start + batch_size])
+            raw = model.network(torch.from_numpy(normalised).to(device))
+            out.append(output_to_quaternion(raw, model.config.head).double().cpu().numpy())
+    q = np.concatenate(out) if out else np.zeros((0, 4))
+    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)
+    if not canonical or not len(q):
+        return q
+    return np.stack([canonical_grasp(v, 2) for v in q])
+
+
+def predict_grasp(points_base, model=None) -> GraspPrediction:
+    """The parallel-jaw grasp for an object's cloud ((N, 3) metres, arm base frame).
+
+    `model`: None (the configured or shipped PointNet++ checkpoint, PCA if there is none), a
+    checkpoint path, a loaded GraspModel, or "pca".
+    """
+    cloud = check_cloud(points_base)
+    network = resolve_model(model)
+    if network is None:
+        q = pca_orientation(cloud)
+        source = "pca"
+    else:
+        sample = resample(cloud, network.config.num_points, np.random.default_rng(_RESAMPLE_SEED))
+        q = predict_orientations(network, sample[None])[0]
+        source = network.source
+    return GraspPrediction(q, grasp_position(cloud, q), source)
