@@ -58,7 +58,8 @@ def test_servo_slews_latches_frames_and_stalls():
 def test_default_calibration_inverts_the_nominal_sensor_chain():
     cal = FsrCalibration()
     # the table assumes the proportional law; the FSR's soft turn-on makes it read low below 1 N
-    for force, rel in ((0.5, 0.06), (1.0, 0.03), (2.0, 0.03), (5.0, 0.03), (10.0, 0.03), (20.0, 0.03)):
+    # and the 16 chords of a convex curve read high between knots, most where the knots are sparse
+    for force, rel in ((0.5, 0.06), (1.0, 0.03), (2.0, 0.03), (5.0, 0.05), (10.0, 0.05), (20.0, 0.05)):
         adc = adc_counts(divider_ratio(force))
         assert cal.to_mn(adc) / 1000 == pytest.approx(force, rel=rel), force
 
