@@ -119,3 +119,11 @@ def test_servo_command_with_scripted_answers_applies_the_angles(capsys, tmp_path
         assert link.config_get("max_servo_angle_cdeg") == data["firmware"]["max_servo_angle_cdeg"]
     opened = actuator.gap_m(np.radians(data["firmware"]["open_angle_cdeg"] / 100))
     assert opened == pytest.approx(0.090, abs=5e-4)
+
+
+def test_bench_arm_small_run(capsys):
+    code, out, _ = _run(capsys, "bench", "arm", "--ik-samples", "5", "--plan-trials", "1", "--hand-eye-trials", "0",
+                        "--json")
+    data = json.loads(out)
+    assert code == 0 and data["ik"]["samples"] == 5
+    assert data["plan"]["parallel"]["placed"] == 1 and data["plan"]["vacuum"]["placed"] == 1

@@ -180,6 +180,44 @@ def _config_example(args) -> int:
     return 0
 
 
+def _bench(args) -> int:
+    import tempfile
+    from gripsense.arm.bench import bench_ik, bench_plan, hand_eye_study, plot_hand_eye_study
+    cell = _cell(args)
+    say = (lambda _m: None) if args.json else (lambda m: print(m, file=sys.stderr, flush=True))
+    say("IK ...")
+    data = {"ik": bench_ik(cell, args.ik_samples, args.seed)}
+    say(f"  {data['ik']}")
+    say("pick planning and simulated execution ...")
+    data["plan"] = bench_plan(cell, args.plan_trials, args.seed)
+    say(f"  {data['plan']}")
+    if args.hand_eye_trials > 0:
+        say("hand-eye accuracy against noise ...")
+        with tempfile.TemporaryDirectory() as tmp:
+            rows = hand_eye_study(cell, tmp, trials=args.hand_eye_trials, seed=args.seed, progress=say)
+        data["hand_eye"] = rows
+        if args.plot:
+            data["plot"] = plot_hand_eye_study(rows, args.plot)
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        ik = data["ik"]
+        print(f"IK: median {ik['ik_ms_median']:.1f} ms, p95 {ik['ik_ms_p95']:.1f} ms, "
+              f"{ik['failures']}/{ik['samples']} unreachable, max error {ik['position_error_um_max']:.2f} um")
+        for tool, r in data["plan"].items():
+            print(f"plan {tool}: {r['plan_ms_median']:.0f} ms ({r['poses_checked_median']:.0f} poses checked); "
+                  f"simulated pick {r['simulated_pick_s_median']:.1f} s in {r['simulation_wall_s_median']:.2f} s wall; "
+                  f"placed {r['placed']}/{r['trials']}")
+        if "hand_eye" in data:
+            for row in data["hand_eye"]:
+                if row["chosen"]:
+                    print(f"hand-eye noise {row['image_noise_gray']:g} gray / {row['pose_noise_mm']:g} mm / "
+                          f"{row['pose_noise_deg']:g} deg: {row['method']} {row['error_mm']:.2f} mm {row['error_deg']:.3f} deg")
+        if args.plot and "plot" in data:
+            print(f"plot: {data['plot']}")
+    return 0
+
+
 def register(commands) -> None:
     def six(p, name, help):
         p.add_argument(name, nargs=6, type=float, metavar=("X_MM", "Y_MM", "Z_MM", "ROLL", "PITCH", "YAW"), help=help)
@@ -229,4 +267,13 @@ def register(commands) -> None:
         p.add_argument("file", help="cell TOML file")
         p.add_argument("--json", action="store_true", help="print the validated cell as JSON")
     commands.add("config check", "validate a cell file; errors name the key and what is allowed", _config_check, setup_check)
+    def setup_bench(p):
+        _add_cell(p, driver=False)
+        p.add_argument("--ik-samples", type=int, default=200)
+        p.add_argument("--plan-trials", type=int, default=6)
+        p.add_argument("--hand-eye-trials", type=int, default=2, help="trials per noise level (0 = skip)")
+        p.add_argument("--seed", type=int, default=0)
+        p.add_argument("--plot", metavar="PNG", help="plot hand-eye error against noise")
+    commands.add("bench arm", "IK and planning speed, simulated picks, hand-eye accuracy against noise", _bench,
+                 setup_bench)
     commands.add("config example", "print the example cell file (all keys, documented)", _config_example)
