@@ -105,3 +105,14 @@ def test_every_commanded_pose_lies_inside_the_workspace(x, y, z):
         assert ws.contains(s.tcp.position_m, tol_m=1e-6)
         assert ws.contains((s.tcp @ tcp.inverse()).position_m, tol_m=1e-6)
         assert s.tcp.position_m[2] >= ws.table_clearance_m - 1e-6
+
+
+def test_observers_follow_the_arm_on_its_clock(arm):
+    seen = []
+    arm.observers.append(lambda s: seen.append((s.t_s, s.tcp.position_m[2])))
+    start_z = arm.get_pose().position_m[2]
+    arm.move_linear(arm.get_pose().translated([0, 0, -0.05]), 0.05, 0.5)
+    arm.sleep(0.5)
+    times = [t for t, _ in seen]
+    assert all(b >= a for a, b in zip(times, times[1:])) and times[-1] == pytest.approx(arm.time_s())
+    assert seen[-1][1] == pytest.approx(start_z - 0.05, abs=1e-6)

@@ -26,6 +26,7 @@ def _closed_port(port):
         return s.connect_ex(("127.0.0.1", port)) != 0
 
 
+@pytest.mark.timeout(20)  # no hang: a closed port must fail at once
 def test_closed_loopback_port_is_a_clear_hardware_error():
     assert _closed_port(502), "something listens on 127.0.0.1:502; this test needs it closed"
     before = socket.getdefaulttimeout()
@@ -36,6 +37,7 @@ def test_closed_loopback_port_is_a_clear_hardware_error():
     assert socket.getdefaulttimeout() == before
 
 
+@pytest.mark.timeout(20)
 def test_context_manager_on_an_unreachable_controller_raises_and_closes():
     with pytest.raises(ArmError) as info:
         with XArmLite6.from_cell(LOOPBACK):

@@ -54,6 +54,9 @@ class SimulatedLite6(Arm):
         self.connected = False
         self.trajectory: list[TrajectorySample] = []
         self.commands: list[tuple[str, object]] = []  # what was "sent to the controller", in order
+        # Called with every logged sample, so that a simulation of the gripper or the scene can
+        # follow the arm on the same clock (e.g. move the emulator's world with the TCP).
+        self.observers: list[Callable[[TrajectorySample], None]] = []
 
     @classmethod
     def from_cell(cls, cell, initial_joints_rad=None) -> "SimulatedLite6":
@@ -89,11 +92,14 @@ class SimulatedLite6(Arm):
 
     def sleep(self, seconds: float) -> None:
         self._t += max(0.0, float(seconds))
+        self._log()
 
     def _log(self):
-        self.trajectory.append(TrajectorySample(self._t, self._joints.copy(),
-                                                kinematics.forward_kinematics(self._joints, self.tool.tcp_pose()),
-                                                self.tool.name))
+        sample = TrajectorySample(self._t, self._joints.copy(),
+                                  kinematics.forward_kinematics(self._joints, self.tool.tcp_pose()), self.tool.name)
+        self.trajectory.append(sample)
+        for observer in self.observers:
+            observer(sample)
 
     # --- motion ---------------------------------------------------------------------------------
     def _line(self, target: Pose, speed: float, accel: float):

@@ -7,8 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from gripsense.errors import ConfigError, InputError
 
 
@@ -45,8 +43,9 @@ def _board_spec(args):
     return BoardSpec(args.squares_x, args.squares_y, args.square_m, args.marker_m, args.dictionary)
 
 
-def _mount(args, cell) -> np.ndarray:
+def _mount(args, cell):
     """The camera mount used to aim the views: --mount FILE, the cell's hand-eye file, or the default bracket."""
+    import numpy as np
     from gripsense.calibration.handeye import load_hand_eye
     if args.mount:
         return load_hand_eye(args.mount)
@@ -57,6 +56,7 @@ def _mount(args, cell) -> np.ndarray:
 
 
 def _he_capture(args) -> int:
+    import numpy as np
     from gripsense.arm import open_arm
     from gripsense.calibration.handeye_capture import SyntheticBoardCamera, board_on_table, capture_views, run_capture
     from gripsense.calibration.handeye_dataset import CameraModel
