@@ -48,6 +48,7 @@ def _setup_train(p: argparse.ArgumentParser) -> None:
     p.add_argument("--init", help="start from a gripsense checkpoint (same arch and classes)")
     p.add_argument("--min-size", type=int, help="shorter image side fed to the network (light 320, r50 480)")
     p.add_argument("--max-minutes", type=float, help="stop after this long and save")
+    p.add_argument("--threads", type=int, help="torch CPU threads (1 is fastest on a small shared machine)")
     p.add_argument("--plot", help="loss plot PNG (default: beside the checkpoint)")
     p.add_argument("--eval", help="COCO folder to report mask IoU on after training")
 
@@ -58,7 +59,7 @@ def _run_train(args) -> int:
 
     config = TrainConfig(arch=args.arch, steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
                          pretrained=args.pretrained, init=args.init, min_size=args.min_size,
-                         max_minutes=args.max_minutes, warmup_steps=min(50, args.steps // 4 + 1),
+                         max_minutes=args.max_minutes, threads=args.threads, warmup_steps=min(50, args.steps // 4 + 1),
                          log_every=max(1, min(10, args.steps // 10)))
     history = train(args.dataset, args.out, config, progress=lambda line: print(line, file=sys.stderr, flush=True))
     plot = plot_losses(history, args.plot or Path(args.out).with_suffix(".loss.png"))

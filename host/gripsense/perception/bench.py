@@ -85,16 +85,18 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
 
     params = VacuumParams()
     rng = np.random.default_rng(seed)
-    box = clouds["box"][0]
+    # A box seen obliquely (top and two sides), so that the top holds only part of the cloud.
+    oblique = scene_camera("box", seed, tilt_rad=0.6).capture()
+    box = object_cloud(oblique, oblique.truth.mask, oblique.truth.T_base_camera)
     cloud = box[rng.choice(len(box), min(20000, len(box)), replace=False)]
-    print(f"plane fit and outlier removal on a {len(cloud)}-point box cloud "
+    print(f"plane fit and outlier removal on a {len(cloud)}-point oblique box cloud "
           f"(threshold {params.ransac_distance_m * 1e3:.1f} mm)", flush=True)
     med, p90, plane = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, params.ransac_confidence), 20)
     _row("gripsense RANSAC, adaptive + refit", med, p90,
          f"{plane.iterations} iterations, {len(plane.inliers)} inliers, "
          f"normal error {np.degrees(np.arccos(min(1, abs(plane.normal[2])))):.2f} deg")
     results["ransac_adaptive_s"] = med
-    med, p90, forced = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, 1 - 1e-300, 1000), 3)
+    med, p90, forced = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, max_iterations=1000, adaptive=False), 3)
     _row("gripsense RANSAC, 1000 hypotheses", med, p90, f"{len(forced.inliers)} inliers")
     results["ransac_1000_s"] = med
     face = cloud[plane.inliers]
@@ -116,8 +118,9 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
              f"{len(inl)} inliers, normal error {np.degrees(np.arccos(min(1, abs(n[2])))):.2f} deg, "
              f"inlier Jaccard vs gripsense {_jaccard(inl, plane.inliers):.3f}")
         results["open3d_segment_plane_s"] = med
-        med, p90, _ = _timed(lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=1.0), 3)
-        _row("Open3D segment_plane, 1000 hypotheses", med, p90)
+        med, p90, (_, inl_f) = _timed(lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=1.0), 3)
+        _row("Open3D segment_plane, 1000 hypotheses", med, p90,
+             f"{len(inl_f)} inliers, Jaccard vs gripsense {_jaccard(inl_f, forced.inliers):.3f}")
         results["open3d_segment_plane_1000_s"] = med
         fpcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(face))
         med, p90, (_, kept) = _timed(lambda: fpcd.remove_statistical_outlier(params.outlier_neighbours,

@@ -42,16 +42,22 @@ def as_points(points, what: str = "point cloud") -> np.ndarray:
 def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
     """Least-squares plane through `points`: (normal, offset, centroid, axes by decreasing variance)."""
     centroid = points.mean(axis=0)
-    # The right singular vectors of the centred points are the principal axes (PCA).
-    _, _, vt = np.linalg.svd(points - centroid, full_matrices=False)
-    normal = vt[2]
-    return normal, float(-normal @ centroid), centroid, vt
+    # PCA: the eigenvectors of the 3x3 scatter matrix (the same axes as an SVD of the
+    # centred points, at a fraction of the cost for tens of thousands of points).
+    centred = points - centroid
+    _, vecs = np.linalg.eigh(centred.T @ centred)
+    axes = vecs[:, ::-1].T      # rows by decreasing variance; the last is the normal
+    normal = axes[2]
+    return normal, float(-normal @ centroid), centroid, axes
 
 
 def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator | int = 0,
                  confidence: float = 0.99999999, max_iterations: int = 1000, batch: int = 16,
-                 refit: bool = True) -> Plane | None:
-    """The plane with most points within `distance_m`, or None when there are fewer than 3 points."""
+                 refit: bool = True, adaptive: bool = True) -> Plane | None:
+    """The plane with most points within `distance_m`, or None when there are fewer than 3 points.
+
+    adaptive=False runs all `max_iterations` hypotheses (for comparisons with fixed-count RANSAC).
+    """
     n = len(points)
     if n < 3:
         return None
@@ -85,7 +91,8 @@ def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator
             if count > best_count:
                 best_count, best_normal, best_d = count, np.array([nx, ny, nz], dtype=float), float(d)
                 w = best_count / n
-                needed = 0 if w >= 1 else int(np.ceil(np.log(1 - confidence) / np.log(max(1e-12, 1 - w ** 3))))
+                if adaptive:
+                    needed = 0 if w >= 1 else int(np.ceil(np.log(1 - confidence) / np.log(max(1e-12, 1 - w ** 3))))
             if done >= needed:
                 break
     if best_normal is None:
@@ -104,14 +111,21 @@ def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator
 
 
 def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: float = 2.0) -> np.ndarray:
-    """Boolean mask of points whose mean distance to their `neighbours` nearest is within
-    mean + std_ratio * std of all such distances (Open3D's remove_statistical_outlier)."""
+    """Boolean mask of points whose mean distance to their `neighbours` nearest is below
+    mean + std_ratio * std of all such means.
+
+    Counted exactly as Open3D's remove_statistical_outlier counts (so both keep the same
+    points): the point itself is one of its `neighbours` (distance 0), the spread is the
+    sample standard deviation, and a point whose neighbours all coincide with it is dropped.
+    """
     n = len(points)
     if neighbours < 1:
         raise InputError(f"outlier neighbour count {neighbours} is invalid: give at least 1")
     if n <= neighbours:
         return np.ones(n, dtype=bool)
-    tree = cKDTree(points)
-    dist, _ = tree.query(points, k=neighbours + 1, workers=-1)
-    mean = dist[:, 1:].mean(axis=1)   # column 0 is the point itself
-    return mean <= mean.mean() + std_ratio * mean.std()
+    dist, _ = cKDTree(points).query(points, k=neighbours, workers=-1)
+    mean = dist.mean(axis=1)
+    valid = mean > 0
+    mu = mean[valid].mean()
+    sd = mean[valid].std(ddof=1) if valid.sum() > 1 else 0.0
+    return valid & (mean < mu + std_ratio * sd)

@@ -34,6 +34,7 @@ class TrainConfig:
     min_size: int | None = None
     max_minutes: float | None = None
     log_every: int = 10
+    threads: int | None = None  # torch intra-op threads; 1 is fastest on a small shared CPU (no spin contention)
 
     def __post_init__(self):
         if self.steps < 1 or self.batch_size < 1:
@@ -63,6 +64,8 @@ def train(dataset: str | Path, out: str | Path, config: TrainConfig = TrainConfi
     import torch
 
     data = CocoInstances(dataset)
+    if config.threads:
+        torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     min_size = config.min_size or DEFAULT_MIN_SIZE[config.arch]
@@ -112,9 +115,9 @@ def train(dataset: str | Path, out: str | Path, config: TrainConfig = TrainConfi
         opt.step()
         steps_done = step + 1
         history["step"].append(steps_done)
-        history["loss"].append(float(loss))
+        history["loss"].append(float(loss.detach()))
         for k, v in losses.items():
-            history.setdefault(k, []).append(float(v))
+            history.setdefault(k, []).append(float(v.detach()))
         elapsed = time.perf_counter() - start
         if steps_done % config.log_every == 0 or steps_done == config.steps:
             recent = np.mean(history["loss"][-config.log_every:])
