@@ -63,8 +63,10 @@ def test_views_are_safe_reachable_and_varied():
     axes = rel / np.linalg.norm(rel, axis=1, keepdims=True)
     # Rotation axes between captures are not all parallel.
     assert np.linalg.svd(axes, compute_uv=False)[1] > 0.3
+    from gripsense.arm.safety import pose_violation
     for v in views:
-        assert CELL.workspace.contains(v.flange.position_m)
+        for tool in CELL.tools.values():  # the gripper and the cup stay mounted: their tips stay clear
+            assert pose_violation(v.flange @ tool.tcp_pose(), v.flange, CELL.workspace) is None
 
 
 def test_directory_format_keys(tmp_path):

@@ -3,8 +3,8 @@
 Views lie on a spherical cap above the board: tilts of 10-35 deg in every direction (a golden-
 angle spiral of azimuths) and rolls about the optical axis of up to ±35 deg, so that the
 rotations between captures have non-parallel axes, as calibrateHandEye needs. Each view is
-kept only if the whole board is in the image, the flange pose is inside the workspace and
-IK reaches it within the joint limits. The same code captures on the real arm and camera,
+kept only if the whole board is in the image, the flange and every mounted tool's TCP are
+inside the workspace, and IK reaches it within the joint limits. The same code captures on the real arm and camera,
 or on the simulated arm with synthetic images rendered from a known mount (for tests).
 """
 
@@ -82,7 +82,9 @@ def capture_views(cell: CellConfig, spec: BoardSpec, camera: CameraModel, T_base
         up = Rotation.from_rotvec(view_dir * roll).apply(up0)
         T_base_camera = Pose.from_matrix(look_at(eye, target, up))
         flange = T_base_camera @ X.inverse()
-        if pose_violation(flange, flange, cell.workspace):
+        # The tools stay mounted while calibrating: their tips must keep clear of the table too.
+        if pose_violation(flange, flange, cell.workspace) or any(
+                pose_violation(flange @ t.tcp_pose(), flange, cell.workspace) for t in cell.tools.values()):
             continue
         if not _board_in_view(spec, camera, (T_base_camera.inverse() @ T_base_board).as_matrix(), margin_px):
             continue

@@ -88,7 +88,9 @@ def _he_capture(args) -> int:
             if sim:
                 grab = SyntheticBoardCamera(arm, spec, camera, board, mount, noise_gray=args.noise, seed=args.seed)
             else:
-                grab = lambda: cv2.cvtColor(camera_ctx.capture().color_rgb, cv2.COLOR_RGB2GRAY)  # noqa: E731
+                def grab():
+                    camera_ctx.capture()  # drop a frame that may have been exposed while the arm moved
+                    return cv2.cvtColor(camera_ctx.capture().color_rgb, cv2.COLOR_RGB2GRAY)
             captures = run_capture(arm, views, grab, directory, camera, spec, progress=say)
             arm.move_joints(np.radians(cell.arm.initial_joints_deg))
     finally:
