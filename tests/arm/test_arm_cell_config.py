@@ -56,3 +56,10 @@ def test_missing_file_says_how_to_get_one(tmp_path):
 def test_example_text_is_the_packaged_file(tmp_path):
     cell = load_cell(_write(tmp_path, example_cell_text()))
     assert cell.motion.pregrasp_offset_m == load_cell().motion.pregrasp_offset_m
+
+
+def test_partial_tool_tables_default_to_that_tools_example_values(tmp_path):
+    cell = load_cell(_write(tmp_path, "[tools.vacuum]\ntcp_offset_m = [0.0, 0.0, 0.12]\n"))
+    assert set(cell.tools) == {"vacuum"}  # a [tools] section replaces the example's tools
+    assert cell.tools["vacuum"].tcp_offset_m == (0.0, 0.0, 0.12)
+    assert cell.tools["vacuum"].mass_kg == load_cell().tools["vacuum"].mass_kg

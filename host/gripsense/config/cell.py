@@ -245,10 +245,10 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
     tools_table = data.get("tools", defaults["tools"])
     if not isinstance(tools_table, dict) or not tools_table:
         raise ConfigError(f"{source}: [tools] must define at least one tool table such as [tools.parallel]")
-    tool_defaults = defaults["tools"]["parallel"]
     tools = {}
     for name, table in tools_table.items():
-        t = _Section(source, f"tools.{name}", table, tool_defaults)
+        # A known tool takes its own example values as defaults; a new one those of the parallel jaw.
+        t = _Section(source, f"tools.{name}", table, defaults["tools"].get(name, defaults["tools"]["parallel"]))
         tools[name] = ToolConfig(
             name=name, tcp_offset_m=t.vector("tcp_offset_m", 3, -0.5, 0.5),
             tcp_rpy_deg=t.vector("tcp_rpy_deg", 3, -360.0, 360.0),
