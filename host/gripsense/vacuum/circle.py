@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import ConvexHull, QhullError
 
 
 def hull_of(points2d: np.ndarray) -> ConvexHull | None:
@@ -48,17 +48,23 @@ def largest_in_hull(hull: ConvexHull) -> tuple[np.ndarray, float]:
     return res.x[:2], float(res.x[2])
 
 
+OCCUPANCY = 6.0    # mean points per support-grid cell
+
+
 class SupportGrid:
     """Occupancy of the face's 2-D points on a square grid, and the distance to unmeasured cells."""
 
-    def __init__(self, points2d: np.ndarray, cell_m: float | None = None):
+    def __init__(self, points2d: np.ndarray, cell_m: float | None = None, area_m2: float | None = None):
         import cv2
 
         if cell_m is None:
-            # Twice the median spacing between neighbouring points puts about four points in
-            # each cell of a real surface, so only real gaps stay empty after the closing.
-            d, _ = cKDTree(points2d).query(points2d, k=2)
-            cell_m = max(2.0 * float(np.median(d[:, 1])), 2e-4)
+            # Cells that hold six points on average: even randomly thinned points leave a
+            # cell of real surface empty with probability e^-6, and the closing fills those,
+            # so only real gaps stay empty. The density is taken over the hull's area.
+            if area_m2 is None:
+                hull = hull_of(points2d)
+                area_m2 = hull.volume if hull is not None else 0.0
+            cell_m = max(float(np.sqrt(OCCUPANCY * max(area_m2, 1e-12) / len(points2d))), 2e-4)
         self.cell_m = cell_m
         self.origin = points2d.min(axis=0) - 2 * cell_m
         ij = np.floor((points2d - self.origin) / cell_m).astype(int)

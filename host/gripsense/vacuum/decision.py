@@ -128,7 +128,7 @@ def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_c
         hull_r = circles.radius_in_hull(hull, centre2d)
     r, support_d = hull_r, None
     if params.require_support and hull is not None:
-        grid = circles.SupportGrid(q, params.support_cell_m)
+        grid = circles.SupportGrid(q, params.support_cell_m, hull.volume)
         if params.circle == "largest":
             centre2d, r = grid.largest(hull)
         else:
@@ -173,6 +173,9 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
     cloud_centroid = cloud.mean(axis=0)
     com = cloud_centroid if com is None else np.asarray(com, dtype=float)
     rng = np.random.default_rng(params.seed)
+    total = len(cloud)
+    if params.max_points is not None and total > params.max_points:
+        cloud = cloud[np.sort(rng.choice(total, params.max_points, replace=False))]
     remaining = np.arange(len(cloud))
     planes: list[PlaneCandidate] = []
     for _ in range(params.max_planes):
@@ -191,7 +194,7 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
     planes.sort(key=lambda p: p.priority)
     if not planes:
         return VacuumDecision(False, 0.0, None, None, [], threshold,
-                              f"no plane of at least {params.min_plane_points} points found", points=len(cloud))
+                              f"no plane of at least {params.min_plane_points} points found", points=total)
     chosen = next((i for i, p in enumerate(planes) if p.suitable), None)
     if chosen is None:
         # Report the best the object offers: the largest circle, the higher priority on a tie.
@@ -199,8 +202,8 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
         best = planes[index]
         return VacuumDecision(False, best.diameter_m, best.grasp_point, best.normal, planes, threshold,
                               f"no suitable plane: plane {index + 1}: " + "; ".join(best.reasons),
-                              points=len(cloud), chosen=index)
+                              points=total, chosen=index)
     p = planes[chosen]
     return VacuumDecision(True, p.diameter_m, p.grasp_point, p.normal, planes, threshold,
-                          f"plane {chosen + 1} of {len(planes)}: circle {p.diameter_m * 100:.2f} cm", points=len(cloud),
+                          f"plane {chosen + 1} of {len(planes)}: circle {p.diameter_m * 100:.2f} cm", points=total,
                           chosen=chosen)
