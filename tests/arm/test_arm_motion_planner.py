@@ -168,3 +168,23 @@ def test_vacuum_without_seal_stops_at_max_depth_and_backs_out():
         assert not arm.get_vacuum()
         assert report.vacuum.stop_pose.position_m[2] == pytest.approx(0.04 - CELL.vacuum.max_extra_depth_m, abs=1e-6)
         np.testing.assert_allclose(arm.get_joints(), plan.steps[0].joints_rad, atol=1e-12)
+
+
+@settings(max_examples=15)
+@given(st.floats(0.1, 0.45), st.floats(-0.2, 0.2), st.floats(-0.01, 0.3), st.floats(120, 240), st.floats(-40, 40),
+       st.floats(-180, 180), st.sampled_from(["parallel", "vacuum"]))
+def test_any_grasp_gives_a_safe_plan_or_a_named_refusal(x, y, z, roll, pitch, yaw, tool):
+    """Property: a plan is either refused with the failing pose named, or every pose in it is safe and reachable."""
+    from gripsense.arm import kinematics
+    from gripsense.arm.safety import pose_violation
+    grasp = Pose.from_rpy_deg([x, y, z], [roll, pitch, yaw])
+    try:
+        plan = plan_pick(grasp, tool, CELL)
+    except PlanError as exc:
+        assert exc.pose in SEQUENCE and f"'{exc.pose}'" in str(exc)
+        return
+    tcp = CELL.tool(tool).tcp_pose()
+    for step in plan.steps:
+        assert pose_violation(step.pose, step.pose @ tcp.inverse(), CELL.workspace) is None
+        assert kinematics.joints_within_limits(step.joints_rad)
+        assert max(kinematics.forward_kinematics(step.joints_rad, tcp).distance_to(step.pose)) < 1e-3

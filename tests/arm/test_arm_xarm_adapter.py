@@ -159,3 +159,14 @@ def test_move_linear_sends_mm_degrees_and_mm_per_s():
     kw = api.calls[-1][1]
     assert [kw[k] for k in ("x", "y", "z", "roll", "pitch", "yaw")] == pytest.approx([300, 50, 80, 180, 0, 45])
     assert (kw["speed"], kw["mvacc"], kw["wait"], kw["radius"]) == (pytest.approx(100.0), pytest.approx(500.0), True, None)
+
+
+def test_approach_that_ends_before_the_first_poll_returns_unsealed():
+    class Arrived(_ControllerStandIn):
+        def get_state(self):
+            return 0, 2  # idle: the short move already finished
+
+    api = Arrived([280.0, 0.0, 60.0, 180.0, 0.0, 0.0])
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    assert arm.move_linear_until(Pose.from_xarm([280.0, 0.0, 60.0, 180.0, 0.0, 0.0]), 0.01, lambda: False,
+                                 poll_s=0.001) is False

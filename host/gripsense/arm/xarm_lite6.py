@@ -202,7 +202,8 @@ class XArmLite6(Arm):
                     return True
                 moving = self._value("get_state", self.api.get_state()) == _STATE_MOVING
                 started = started or moving
-                if started and not moving:
+                # Done when the motion ran and ended, or (a short move) it ended before the first poll.
+                if not moving and (started or max(self.get_pose().distance_to(pose)) < 1e-3):
                     return False
                 if time.monotonic() > deadline:
                     self.stop()
