@@ -51,6 +51,7 @@ def _run_vacuum_check(args) -> int:
     from gripsense.perception.pointcloud import load_cloud
     from gripsense.vacuum import check
 
+    params = _vacuum_params(args)
     points = load_cloud(args.cloud)
     viewpoint = None
     if args.viewpoint:
@@ -59,7 +60,7 @@ def _run_vacuum_check(args) -> int:
             assert len(viewpoint) == 3
         except (ValueError, AssertionError):
             raise InputError(f"--viewpoint {args.viewpoint!r} is not X,Y,Z in metres") from None
-    decision = check(points, _vacuum_params(args), viewpoint=viewpoint)
+    decision = check(points, params, viewpoint=viewpoint)
     if args.json:
         print(decision.to_json())
     else:
