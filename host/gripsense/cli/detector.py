@@ -88,6 +88,7 @@ def _run_predict(args) -> int:
     ckpt = configured_checkpoint(args.checkpoint)
     if ckpt is None:
         raise ConfigError("no detector checkpoint: pass --checkpoint FILE or set GRIPSENSE_DETECTOR")
+    detector = load_detector(ckpt)
     path = Path(args.image)
     if path.suffix == ".npz":
         from gripsense.camera import load_frame
@@ -98,7 +99,7 @@ def _run_predict(args) -> int:
         if bgr is None:
             raise InputError(f"image {path} is missing or unreadable: give a PNG or JPEG")
         rgb = bgr[..., ::-1].copy()
-    dets = load_detector(ckpt).predict(rgb, args.score)
+    dets = detector.predict(rgb, args.score)
     overlay = rgb.astype(float)
     colours = np.array([[230, 60, 60], [60, 200, 60], [60, 90, 230], [230, 180, 40], [180, 60, 220]], float)
     for i, d in enumerate(dets):
