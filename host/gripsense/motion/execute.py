@@ -15,7 +15,7 @@ import numpy as np
 
 from gripsense.arm.interface import Arm
 from gripsense.arm.pose import Pose
-from gripsense.motion.planner import PickPlan, PlanError, _check_line
+from gripsense.motion.planner import PickPlan, PlanError, PlanStep, _check_line
 from gripsense.motion.vacuum import VacuumApproachResult, vacuum_approach
 
 
@@ -33,9 +33,14 @@ class ExecutionReport:
 
 def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | None = None,
                  release: Callable[[], None] | None = None, seal_seen: Callable[[], bool] | None = None,
-                 progress: Callable[[str], None] | None = None) -> ExecutionReport:
+                 progress: Callable[[str], None] | None = None,
+                 before_step: Callable[[PlanStep], None] | None = None,
+                 after_step: Callable[[PlanStep], None] | None = None) -> ExecutionReport:
     """Execute `plan` step by step. Without a grip (or seal) the arm backs off to the pre-grasp
-    and returns to the initial pose, and the report says why."""
+    and returns to the initial pose, and the report says why.
+
+    `before_step(step)` runs just before each step's motion (the pick uses it to tell the gripper
+    board that the lift begins) and `after_step(step)` once the step's pose is reached."""
     report = ExecutionReport()
     arm.select_tool(plan.tool)
     say = progress or (lambda _msg: None)
@@ -48,6 +53,8 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
     i = 0
     while i < len(steps):
         step = steps[i]
+        if before_step is not None:
+            before_step(step)
         if step.motion == "joint":
             arm.move_joints(step.joints_rad)
         elif step.motion == "until_seal":
@@ -72,6 +79,8 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
             steps[i + 1] = type(lift)(lift.name, new_lift, lift.joints_rad, lift.motion, lift.speed_m_s)
         else:
             arm.move_linear(step.pose, step.speed_m_s)
+        if after_step is not None:
+            after_step(step)
         reached(step.name)
         if step.name == "grasp" and plan.tool != "vacuum":
             if grasp is not None and not grasp():
