@@ -135,3 +135,28 @@ def test_camera_pose_composes_the_flange_mount():
     assert np.allclose(T[:3, 2], [0, 0, -1])   # the camera looks down with the tool
     with pytest.raises(InputError):
         camera_pose(np.eye(3))
+
+
+def test_realsense_recording_plays_back_through_the_sdk(tmp_path):
+    # A real librealsense recording (software device -> rosbag2), played by the real pipeline.
+    from gripsense.camera import RealSenseFilters
+    from gripsense.camera.recording import write_recording
+
+    cam = SyntheticCamera(Placement(get_object("box"), 0.3, 0.0), overhead_view(0.3, 0.0), seed=1, intrinsics=SMALL)
+    frames = [cam.capture() for _ in range(2)]
+    path = write_recording(frames, tmp_path / "rec.db3")
+    with RealSenseCamera(bag=path) as rs_cam:
+        for original in frames:
+            played = rs_cam.capture()
+            assert played.intrinsics == original.intrinsics
+            assert np.array_equal(played.color_rgb, original.color_rgb)
+            assert np.allclose(played.depth_m, original.depth_m, atol=1e-6)
+        with pytest.raises(InputError, match="no more frames"):
+            rs_cam.capture()
+    with RealSenseCamera(bag=path, filters=RealSenseFilters(hole_filling=1)) as filled:
+        assert (filled.capture().depth_m == 0).sum() < (frames[0].depth_m == 0).sum()
+    with RealSenseCamera(bag=path, filters=RealSenseFilters(decimation=2)) as small:
+        f = small.capture()
+        assert f.depth_m.shape == (60, 80) and f.color_rgb.shape == (60, 80, 3) and f.intrinsics.fx == 77.0
+    with pytest.raises(InputError, match="decimation"):
+        RealSenseFilters(decimation=9)

@@ -1,4 +1,4 @@
-"""The live RealSense D435i (and its .bag recordings) through pyrealsense2, depth aligned to colour.
+"""The live RealSense D435i (and its .bag / .db3 recordings) through pyrealsense2, depth aligned to colour.
 
 Colour and depth stream at 640x480, 30 fps by default; depth is aligned to the colour image,
 converted to metres with the device's own depth scale, and optionally passed through
@@ -82,14 +82,29 @@ class RealSenseCamera(Camera):
             raise self._start_error(exc, bag, serial) from None
         self._started = True
         device = profile.get_device()
+        self._playback = None
         if bag is not None:
             # Every recorded frame, in order, however slowly we consume them.
-            device.as_playback().set_real_time(False)
+            self._playback = device.as_playback()
+            self._playback.set_real_time(False)
         self.depth_scale_m = float(device.first_depth_sensor().get_depth_scale())
         colour = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
         self._intrinsics = Intrinsics(colour.width, colour.height, colour.fx, colour.fy,
                                       colour.ppx, colour.ppy, tuple(float(c) for c in colour.coeffs))
         self._align = rs.align(rs.stream.color)
+        depth_profile = profile.get_stream(rs.stream.depth).as_video_stream_profile()
+        d = depth_profile.get_intrinsics()
+        try:
+            ext = depth_profile.get_extrinsics_to(profile.get_stream(rs.stream.color))
+            same_view = (np.allclose(ext.rotation, np.eye(3).ravel()) and np.allclose(ext.translation, 0)
+                         and (d.width, d.height, d.fx, d.fy, d.ppx, d.ppy) ==
+                         (colour.width, colour.height, colour.fx, colour.fy, colour.ppx, colour.ppy))
+        except RuntimeError:
+            same_view = False
+        if same_view:
+            # Depth recorded already aligned (e.g. by camera.recording): aligning again would
+            # only punch rounding holes into it.
+            self._align = None
         self._filters = []
         if filters.spatial:
             self._filters.append(rs.spatial_filter())
@@ -123,13 +138,14 @@ class RealSenseCamera(Camera):
 
     def capture(self) -> Frame:
         rs = self._rs
-        try:
-            frames = self._pipeline.wait_for_frames(self._timeout_ms)
-        except RuntimeError as exc:
-            if self._bag is not None:
-                raise InputError(f"RealSense recording {self._bag} has no more frames ({exc})") from None
-            raise HardwareError(f"RealSense stopped delivering frames ({exc}): check the USB 3 cable and power") from None
-        aligned = self._align.process(frames)
+        if self._playback is not None:
+            frames = self._next_recorded()
+        else:
+            try:
+                frames = self._pipeline.wait_for_frames(self._timeout_ms)
+            except RuntimeError as exc:
+                raise HardwareError(f"RealSense stopped delivering frames ({exc}): check the USB 3 cable and power") from None
+        aligned = self._align.process(frames) if self._align is not None else frames
         depth, colour = aligned.get_depth_frame(), aligned.get_color_frame()
         if not depth or not colour:
             raise HardwareError("RealSense frame set lacks depth or colour: enable both streams")
@@ -151,6 +167,18 @@ class RealSenseCamera(Camera):
         if colour_rgb.ndim == 2 or colour_rgb.shape[2] != 3:
             raise HardwareError("RealSense colour stream is not RGB8: record or stream colour as rgb8")
         return Frame(colour_rgb, depth_m, intr, timestamp_s=frames.get_timestamp() / 1000.0)
+
+    def _next_recorded(self):
+        # A finished recording stops its playback; poll so that the end is reported at once
+        # instead of after the frame timeout.
+        deadline = time.monotonic() + self._timeout_ms / 1000
+        while True:
+            ok, frames = self._pipeline.try_wait_for_frames(50)
+            if ok:
+                return frames
+            stopped = self._playback.current_status() == self._rs.playback_status.stopped
+            if stopped or time.monotonic() > deadline:
+                raise InputError(f"RealSense recording {self._bag} has no more frames")
 
     def close(self) -> None:
         if getattr(self, "_started", False):
