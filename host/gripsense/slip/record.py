@@ -30,24 +30,26 @@ def record(link, seconds: float, telemetry_hz: int | None = 1000) -> Trace:
     if telemetry_hz is not None:
         old_rate = link.config_get("telemetry_rate_hz")
         link.config_set("telemetry_rate_hz", telemetry_hz)
-    while True:                       # drop what arrived before the recording started
+    lift_pending = False
+    while True:                       # drop what arrived before the recording started ...
         try:
-            link.messages.get_nowait()
+            old = link.messages.get_nowait()
         except queue.Empty:
             break
+        if old.name == "event" and old["kind"] == g.EventKind.LIFTED:
+            lift_pending = True       # ... but a lift just before it still marks the first row
     trace = Trace([], [], [])
-    lift_pending = False
     t0 = None
     stepped = hasattr(link.port, "advance") and getattr(link.port, "clock", "") == "stepped"
     deadline = time.monotonic() + seconds + 2.0
     try:
         while True:
-            if stepped:
-                link.port.advance(0.05)
             try:
                 msg = link.messages.get(timeout=0.05 if stepped else 0.2)
             except queue.Empty:
-                if time.monotonic() > deadline and not stepped:
+                if stepped:
+                    link.port.advance(0.02)   # only when everything sent so far has been read
+                elif time.monotonic() > deadline:
                     break
                 continue
             if msg.name == "event" and msg["kind"] == g.EventKind.LIFTED:
