@@ -104,13 +104,13 @@ def joint_limit_violations(joints_rad) -> list[str]:
 
 def _jacobian(joints_rad: np.ndarray, tcp_offset: np.ndarray) -> np.ndarray:
     """Geometric Jacobian (6x6: linear rows, then angular rows) of the TCP in the base frame."""
-    frames = _link_transforms(joints_rad)
-    tip = frames[-1][:3, :3] @ tcp_offset + frames[-1][:3, 3]
-    jac = np.zeros((6, 6))
-    for i, f in enumerate(frames):
-        z, p = f[:3, 2], f[:3, 3]
-        jac[:3, i] = np.cross(z, tip - p)
-        jac[3:, i] = z
+    frames = np.stack(_link_transforms(joints_rad))
+    tip = frames[-1, :3, :3] @ tcp_offset + frames[-1, :3, 3]
+    z = frames[:, :3, 2]            # (6, 3): each joint's axis
+    r = tip - frames[:, :3, 3]      # (6, 3): from each joint to the TCP
+    jac = np.empty((6, 6))
+    jac[:3] = np.cross(z, r).T      # one vectorised cross product (per-joint calls dominated the cost)
+    jac[3:] = z.T
     return jac
 
 

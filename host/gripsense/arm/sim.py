@@ -50,6 +50,7 @@ class SimulatedLite6(Arm):
             raise ArmError(f"simulated arm: initial joints out of limits: {kinematics.joint_limit_violations(start)}")
         self._joints = start
         self._t = 0.0
+        self._tcp_between: Pose | None = None  # the commanded TCP between IK checkpoints of a line
         self._vacuum = False
         self.connected = False
         self.trajectory: list[TrajectorySample] = []
@@ -85,6 +86,8 @@ class SimulatedLite6(Arm):
 
     def get_pose(self) -> Pose:
         self._require()
+        if self._tcp_between is not None:
+            return self._tcp_between
         return kinematics.forward_kinematics(self._joints, self.tool.tcp_pose())
 
     def time_s(self) -> float:
@@ -95,8 +98,9 @@ class SimulatedLite6(Arm):
         self._log()
 
     def _log(self):
-        sample = TrajectorySample(self._t, self._joints.copy(),
-                                  kinematics.forward_kinematics(self._joints, self.tool.tcp_pose()), self.tool.name)
+        tcp = (self._tcp_between if self._tcp_between is not None
+               else kinematics.forward_kinematics(self._joints, self.tool.tcp_pose()))
+        sample = TrajectorySample(self._t, self._joints.copy(), tcp, self.tool.name)
         self.trajectory.append(sample)
         for observer in self.observers:
             observer(sample)
@@ -125,29 +129,47 @@ class SimulatedLite6(Arm):
         steps = max(1, int(np.ceil(max(length / PATH_STEP_M, angle / PATH_STEP_RAD))))
         return duration, at, steps
 
+    def _solve(self, pose: Pose, target: Pose) -> None:
+        """IK at a checkpoint of the line: raise the controller's error if the arm cannot follow."""
+        try:
+            sol = kinematics.inverse_kinematics(pose, self.tool.tcp_pose(), seed_rad=self._joints, extra_seeds=0)
+        except kinematics.UnreachableError:
+            self.stop()
+            raise ArmError(f"simulated arm: stopped at {self.get_pose()!r}: controller error C40 "
+                           f"({controller_error_text(40)}) on the way to {target!r}", code=1, controller_error=40) from None
+        if np.max(np.abs(sol.joints_rad - self._joints)) > MAX_JOINT_STEP_RAD:
+            self.stop()
+            raise ArmError(f"simulated arm: stopped at {self.get_pose()!r}: the straight line to {target!r} "
+                           "passes through a singularity (a joint would jump); add a waypoint or move in joint space",
+                           code=1, controller_error=24)
+        self._joints = sol.joints_rad
+        self._tcp_between = None
+
     def _follow(self, duration: float, at: Callable[[float], Pose], times: np.ndarray,
                 stop_when: Callable[[], bool] | None = None) -> bool:
+        """Move along `at` through `times`. IK runs at checkpoints at most PATH_STEP_M / PATH_STEP_RAD
+        apart (and where the move ends or stops); between them the reported TCP pose is the
+        commanded one on the line, as the controller reports it, and the joints are the last
+        checkpoint's. That keeps fine polling (0.2 mm steps at 1 cm/s) cheap."""
         t0 = self._t
-        for t in times:
+        target = at(duration)
+        checkpoint = self.get_pose()
+        for i, t in enumerate(times):
             pose = at(t)
-            try:
-                sol = kinematics.inverse_kinematics(pose, self.tool.tcp_pose(), seed_rad=self._joints, extra_seeds=0)
-            except kinematics.UnreachableError:
-                self.stop()
-                raise ArmError(f"simulated arm: stopped at {self.get_pose()!r}: controller error C40 "
-                               f"({controller_error_text(40)}) on the way to {pose!r}", code=1, controller_error=40) from None
-            if np.max(np.abs(sol.joints_rad - self._joints)) > MAX_JOINT_STEP_RAD:
-                self.stop()
-                raise ArmError(f"simulated arm: stopped at {self.get_pose()!r}: the straight line to {at(duration)!r} "
-                               "passes through a singularity (a joint would jump); add a waypoint or move in joint space",
-                               code=1, controller_error=24)
-            self._joints = sol.joints_rad
+            last = i == len(times) - 1
+            d_pos, d_rot = checkpoint.distance_to(pose)
+            if last or d_pos >= PATH_STEP_M - 1e-12 or d_rot >= PATH_STEP_RAD - 1e-12:
+                self._solve(pose, target)
+                checkpoint = pose
+            else:
+                self._tcp_between = pose
             self._t = float(t0 + t)
             self._log()
-            if stop_when is not None:
-                if stop_when():
-                    self.stop()
-                    return True
+            if stop_when is not None and stop_when():
+                if self._tcp_between is not None:
+                    self._solve(pose, target)  # the joints where it stopped
+                self.stop()
+                return True
         return False
 
     def _move_linear(self, pose: Pose, speed_m_s: float, accel_m_s2: float, wait: bool) -> None:
@@ -172,6 +194,7 @@ class SimulatedLite6(Arm):
     def _move_joints(self, joints_rad, speed_rad_s, accel_rad_s2, wait) -> None:
         self._require()
         self.commands.append(("move_joints", joints_rad.copy()))
+        self._tcp_between = None
         start = self._joints.copy()
         delta = joints_rad - start
         travel = float(np.max(np.abs(delta)))
