@@ -6,7 +6,8 @@
 #   make sim        build/sim/gs_sim         (libsimavr harness)
 
 ARDUINO ?= /usr/share/arduino/hardware/arduino/avr
-BUILD := build
+BUILD ?= build
+LTO ?= -flto
 MCU := atmega2560
 
 # The firmware's own sources: exactly what platformio.ini's build_src_filter selects.
@@ -21,7 +22,7 @@ AVR_CC := avr-gcc
 AVR_CXX := avr-g++
 # Flags follow the Arduino core's platform.txt for the Mega 2560.
 AVR_COMMON := -mmcu=$(MCU) -DF_CPU=16000000L -DARDUINO=10819 -DARDUINO_AVR_MEGA2560 -DARDUINO_ARCH_AVR \
-	-Os -g -ffunction-sections -fdata-sections -flto -I$(CORE_DIR) -I$(ARDUINO)/variants/mega -Icore -Iboard/avr
+	-Os -g -ffunction-sections -fdata-sections $(LTO) -I$(CORE_DIR) -I$(ARDUINO)/variants/mega -Icore -Iboard/avr
 AVR_CFLAGS := $(AVR_COMMON) -std=gnu11 -fno-fat-lto-objects
 # Debian's gcc-avr 5.4 lacks DECIMAL_DIG in C++11 mode, which the core's headers need.
 AVR_CXXFLAGS := $(AVR_COMMON) -std=gnu++11 -fpermissive -fno-exceptions -fno-threadsafe-statics \
@@ -59,7 +60,7 @@ $(BUILD)/arduino/libcore.a: $(CORE_OBJ)
 	avr-gcc-ar rcs $@ $^
 
 $(BUILD)/gripsense.elf: $(FW_OBJ) $(BUILD)/arduino/libcore.a
-	$(AVR_CC) -mmcu=$(MCU) -Os -flto -fuse-linker-plugin -Wl,--gc-sections $(FW_OBJ) $(BUILD)/arduino/libcore.a -lm -o $@
+	$(AVR_CC) -mmcu=$(MCU) -Os -g $(LTO) -Wl,--gc-sections $(FW_OBJ) $(BUILD)/arduino/libcore.a -lm -o $@
 
 $(BUILD)/gripsense.hex: $(BUILD)/gripsense.elf
 	avr-objcopy -O ihex -R .eeprom $< $@

@@ -64,6 +64,8 @@ void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options)
     gs_rx_init(&gs_app.rx);
     gs_grip_init(&gs_app.grip);
     uint8_t load = gs_store_load(&gs_app.cfg, &gs_app.cal);
+    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++)
+        gs_calib_prepare(&gs_app.cal, ch);
     gs_app_event(GS_EVENT_KIND_BOOT, reset_cause, 0);
     if (load == GS_LOAD_CORRUPT)
         gs_app_event(GS_EVENT_KIND_FAULT, GS_FAULT_CODE_EEPROM_CORRUPT, 0);
@@ -126,16 +128,31 @@ void gs_app_sample(const uint16_t adc[GS_FSR_CHANNELS + 1])
     uint16_t force[GS_FSR_CHANNELS];
     uint32_t t = gs_app.now_ms, total = 0;
     for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++) {
-        force[ch] = gs_calib_force(&gs_app.cal.ch[ch], adc[ch]);
+        force[ch] = gs_calib_force_fast(&gs_app.cal, ch, adc[ch]);
         total += force[ch];
     }
     gs_grip_sample(&gs_app.grip, &gs_app.cfg, adc, force, total, t);
     vacuum(adc[GS_FSR_CHANNELS]);
     host_watchdog(t);
+    /* Telemetry when t % (1000 / rate) == 0, with the phase kept incrementally: two 32-bit divisions
+       per sample would cost about 80 us on the AVR. */
     int32_t rate = GS_CFG(&gs_app.cfg, TELEMETRY_RATE_HZ);
-    if (rate > 0 && t % (uint32_t)(GS_SAMPLE_RATE_HZ / rate) == 0)
-        telemetry(t, force);
-    if (gs_app.grip.angle_valid) {
+    if (rate != gs_app.tm_rate) {
+        gs_app.tm_rate = rate;
+        if (rate > 0) {
+            gs_app.tm_period = (uint16_t)(GS_SAMPLE_RATE_HZ / rate);
+            gs_app.tm_phase = (uint16_t)(t % gs_app.tm_period);
+        }
+    }
+    if (rate > 0) {
+        if (gs_app.tm_phase == 0)
+            telemetry(t, force);
+        if (++gs_app.tm_phase == gs_app.tm_period)
+            gs_app.tm_phase = 0;
+    }
+    /* The pulse is recomputed only when the angle changed: (angle + 4) / 9 is a 32-bit division. */
+    if (gs_app.grip.angle_valid && (!gs_app.servo_pulse_us || gs_app.grip.angle != gs_app.servo_angle)) {
+        gs_app.servo_angle = gs_app.grip.angle;
         uint16_t pulse = gs_servo_pulse_us(gs_app.grip.angle);
         if (pulse != gs_app.servo_pulse_us) {
             gs_app.servo_pulse_us = pulse;

@@ -35,7 +35,10 @@ struct gs_app {
     uint32_t now_ms;           /* index t of the next sample; time_ms = t (one sample per ms) */
     uint32_t host_seen_ms;     /* when the last valid frame from the host arrived */
     uint8_t host_lost;         /* host_lost reported for the current silence */
+    int32_t tm_rate;           /* telemetry: the rate the phase below was set up for (0 = none yet) */
+    uint16_t tm_period, tm_phase; /* samples per frame, t % period */
     uint16_t servo_pulse_us;   /* last pulse handed to the board, 0 = none */
+    int32_t servo_angle;       /* the angle servo_pulse_us was computed for */
     int32_t pressure_pa;
     uint8_t sealed;
     uint8_t pressure_fault;

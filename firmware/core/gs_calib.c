@@ -3,6 +3,8 @@
 
 #include <string.h>
 
+#include "gs_fixed.h"
+
 uint8_t gs_calib_check(const struct gs_calib_table *t)
 {
     for (uint8_t i = 0; i < GS_CALIBRATION_KNOTS; i++) {
@@ -25,9 +27,11 @@ uint16_t gs_calib_force(const struct gs_calib_table *t, uint16_t adc)
     uint8_t i = 0;
     while (t->adc[i + 1] <= adc)
         i++;
-    /* (f[i+1] - f[i]) * (adc - k[i]) <= 65535 * 1022 < 2^26: fits uint32_t. */
-    uint32_t num = (uint32_t)(uint16_t)(t->force_mn[i + 1] - t->force_mn[i]) * (uint16_t)(adc - t->adc[i]);
-    return (uint16_t)(t->force_mn[i] + num / (uint16_t)(t->adc[i + 1] - t->adc[i]));
+    /* (f[i+1] - f[i]) * (adc - k[i]) <= 65535 * 1022 < 2^26 fits uint32_t, and as adc - k[i] < k[i+1] - k[i]
+       the quotient is below f[i+1] - f[i] <= 65535: the 16-bit-quotient division applies. */
+    uint16_t df = (uint16_t)(t->force_mn[i + 1] - t->force_mn[i]);
+    uint32_t num = (uint32_t)df * (uint16_t)(adc - t->adc[i]);
+    return (uint16_t)(t->force_mn[i] + gs_udiv_q16(num, (uint16_t)(t->adc[i + 1] - t->adc[i])));
 }
 
 /* The default table of every channel (BEHAVIOUR.md section 2): it inverts the emulator's nominal
@@ -42,5 +46,52 @@ void gs_calib_defaults(struct gs_calib *c)
     for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++) {
         memcpy(c->ch[ch].adc, default_adc, sizeof default_adc);
         memcpy(c->ch[ch].force_mn, default_force_mn, sizeof default_force_mn);
+        gs_calib_prepare(c, ch);
     }
+}
+
+void gs_calib_prepare(struct gs_calib *c, uint8_t ch)
+{
+    const struct gs_calib_table *t = &c->ch[ch];
+    struct gs_calib_fast *f = &c->fast[ch];
+    for (uint8_t i = 0; i + 1 < GS_CALIBRATION_KNOTS; i++) {
+        uint16_t df = (uint16_t)(t->force_mn[i + 1] - t->force_mn[i]);
+        uint16_t span = (uint16_t)(t->adc[i + 1] - t->adc[i]);
+        f->whole[i] = df / span;
+        f->frac[i] = (uint16_t)(((uint32_t)(df % span) << 16) / span);
+    }
+    f->seg = 0;
+    f->last_adc = 0xFFFF;
+}
+
+uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)
+{
+    const uint16_t *k = c->ch[ch].adc, *f = c->ch[ch].force_mn;
+    struct gs_calib_fast *fast = &c->fast[ch];
+    if (adc == fast->last_adc)
+        return fast->last_force;
+    fast->last_adc = adc;
+    if (adc <= k[0])
+        return fast->last_force = f[0];
+    if (adc >= k[GS_CALIBRATION_KNOTS - 1])
+        return fast->last_force = f[GS_CALIBRATION_KNOTS - 1];
+    uint8_t i = fast->seg;
+    if (!(k[i] <= adc && adc < k[i + 1])) {
+        i = 0;
+        while (k[i + 1] <= adc)
+            i++;
+        fast->seg = i;
+    }
+    /* floor(df * x / span) = whole * x + floor(part * x / span), as df * x = (whole * span + part) * x;
+       whole * x <= df fits 16 bits. With frac = floor(part 2^16 / span), q = (x frac) >> 16 is the exact
+       quotient or one less (x < 2^10 keeps the error below 1): one comparison decides. */
+    uint16_t k0 = k[i], f0 = f[i];
+    uint16_t x = (uint16_t)(adc - k0);
+    uint16_t span = (uint16_t)(k[i + 1] - k0);
+    uint16_t whole = fast->whole[i];
+    uint16_t part = (uint16_t)((uint16_t)(f[i + 1] - f0) - whole * span);
+    uint16_t q = (uint16_t)(((uint32_t)x * fast->frac[i]) >> 16);
+    if ((uint32_t)(q + 1) * span <= (uint32_t)part * x)
+        q++;
+    return fast->last_force = (uint16_t)(f0 + whole * x + q);
 }

@@ -11,14 +11,29 @@ struct gs_calib_table {
     uint16_t force_mn[GS_CALIBRATION_KNOTS]; /* non-decreasing */
 };
 
+/* Per segment i, with span = k[i+1] - k[i] and df = f[i+1] - f[i] = whole * span + part: the conversion
+   needs floor(part * x / span) only, done with a 16-bit reciprocal frac = floor(part * 2^16 / span) and one
+   correction step; a 32-bit division would cost about 650 cycles per channel on the AVR. */
+struct gs_calib_fast {
+    uint16_t whole[GS_CALIBRATION_KNOTS - 1];
+    uint16_t frac[GS_CALIBRATION_KNOTS - 1];
+    uint8_t seg;   /* the segment of the previous reading: readings move little from sample to sample */
+    uint16_t last_adc, last_force; /* the previous conversion (last_adc 0xFFFF = none) */
+};
+
 struct gs_calib {
     struct gs_calib_table ch[GS_FSR_CHANNELS];
+    struct gs_calib_fast fast[GS_FSR_CHANNELS];  /* derived from ch by gs_calib_prepare; not stored */
 };
 
 /* 0 when valid, else 1 + the index of the offending field of fsr_calibration_set (1 = adc_counts, 2 = force_mn). */
 uint8_t gs_calib_check(const struct gs_calib_table *t);
 void gs_calib_defaults(struct gs_calib *c);
-/* Force in mN for one ADC reading; clamps below the first and above the last knot. */
+/* Force in mN for one ADC reading; clamps below the first and above the last knot (the reference). */
 uint16_t gs_calib_force(const struct gs_calib_table *t, uint16_t adc);
+/* Recompute fast[ch] after ch[ch] changed. */
+void gs_calib_prepare(struct gs_calib *c, uint8_t ch);
+/* The same value as gs_calib_force(&c->ch[ch], adc), faster. */
+uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc);
 
 #endif

@@ -92,18 +92,20 @@ static uint8_t centred(const uint16_t v[8], int16_t d[8])
     }
     if (m == 0)
         return 0;
+    /* The shift counts are found by shifting one step at a time: a variable 32-bit shift is a loop on the AVR. */
     if (m >= NORM_HIGH) {
         uint8_t k = 0;
-        while ((m >> k) >= NORM_HIGH)
+        for (int32_t mm = m; mm >= NORM_HIGH; mm >>= 1)
             k++;
         for (uint8_t i = 0; i < 8; i++)
             d[i] = (int16_t)shr_trunc(c[i], k);
     } else {
         uint8_t k = 0;
-        while ((m << (k + 1)) < NORM_HIGH)
+        for (int32_t mm = m << 1; mm < NORM_HIGH; mm <<= 1)
             k++;
+        /* c * 2^k, as a shift of the magnitude (never a left shift of a negative): no 32-bit multiply. */
         for (uint8_t i = 0; i < 8; i++)
-            d[i] = (int16_t)(c[i] * ((int32_t)1 << k));
+            d[i] = (int16_t)(c[i] >= 0 ? (c[i] << k) : -((-c[i]) << k));
     }
     return 1;
 }
@@ -144,7 +146,11 @@ int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8
     int32_t p = 0;
     for (uint8_t i = 0; i < 8; i++)
         p += (int32_t)det->u[i] * e[i];
-    return (int16_t)clamp32(p / sy, -32767, 32767);
+    /* |p| <= |u| |e| <= 32768 sy (+ rounding), so |p| / sy < 2^16: the fast division applies; C's `/`
+       truncates toward zero, which is the magnitude's floor with the sign put back. */
+    uint32_t mag = (uint32_t)(p < 0 ? -p : p);
+    int32_t q = gs_udiv_q16(mag, (uint16_t)sy);
+    return (int16_t)clamp32(p < 0 ? -q : q, -32767, 32767);
 }
 
 static int32_t q15_mul(int32_t a, int32_t b)

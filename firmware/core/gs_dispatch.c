@@ -85,6 +85,7 @@ static void calibration_set(uint8_t seq, const struct gs_fsr_calibration_set *m)
         return;
     }
     gs_app.cal.ch[m->channel] = t;
+    gs_calib_prepare(&gs_app.cal, m->channel);
     ack(seq);
 }
 

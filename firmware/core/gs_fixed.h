@@ -1,4 +1,4 @@
-/* Where constant tables live: program memory on the AVR (RAM is scarce), plain const elsewhere. */
+/* Fixed-point helpers for the AVR: where constant tables live, and a fast exact division. */
 #ifndef GS_FIXED_H
 #define GS_FIXED_H
 
@@ -12,5 +12,24 @@
 #define GS_ROM
 #define gs_rom_i16(p) (*(p))
 #endif
+
+/* floor(num / den) when the quotient is known to be < 2^16: 16 steps of shift-and-subtract instead of
+   avr-gcc's 32-bit division (about 650 cycles on the ATmega2560, three times this). The callers prove
+   the bound; gs_native's `udiv` command checks the result against C's `/`. */
+static inline uint16_t gs_udiv_q16(uint32_t num, uint16_t den)
+{
+    uint32_t rem = num >> 16; /* < den because the quotient is < 2^16 */
+    uint16_t low = (uint16_t)num, q = 0;
+    for (uint8_t i = 0; i < 16; i++) {
+        rem = (rem << 1) | (low >> 15);
+        low = (uint16_t)(low << 1);
+        q = (uint16_t)(q << 1);
+        if (rem >= den) {
+            rem -= den;
+            q |= 1;
+        }
+    }
+    return q;
+}
 
 #endif

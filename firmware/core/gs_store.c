@@ -37,7 +37,7 @@ uint8_t gs_store_load(struct gs_config *cfg, struct gs_calib *cal)
     if (m0 != GS_STORE_MAGIC0 || m1 != GS_STORE_MAGIC1 || ver != GS_STORE_VERSION)
         return GS_LOAD_CORRUPT;
     struct gs_config c;
-    struct gs_calib k;
+    struct gs_calib_table kch[GS_FSR_CHANNELS];
     uint16_t crc = 0;
     for (uint16_t pos = 0; pos < CRC_AT; pos++) {
         uint8_t b = gs_hal_eeprom_read(pos);
@@ -48,7 +48,7 @@ uint8_t gs_store_load(struct gs_config *cfg, struct gs_calib *cal)
             c.value[i / 4] = (int32_t)((uint32_t)c.value[i / 4] | ((uint32_t)b << (8 * (i % 4))));
         } else if (pos >= CAL_AT) {
             uint16_t i = (uint16_t)(pos - CAL_AT);
-            struct gs_calib_table *t = &k.ch[i / (4 * GS_CALIBRATION_KNOTS)];
+            struct gs_calib_table *t = &kch[i / (4 * GS_CALIBRATION_KNOTS)];
             i %= 4 * GS_CALIBRATION_KNOTS;
             uint16_t *v = i < 2 * GS_CALIBRATION_KNOTS ? &t->adc[i / 2] : &t->force_mn[(i - 2 * GS_CALIBRATION_KNOTS) / 2];
             if (i % 2 == 0) *v = b;
@@ -59,10 +59,10 @@ uint8_t gs_store_load(struct gs_config *cfg, struct gs_calib *cal)
     if (stored != crc || !gs_config_valid(&c))
         return GS_LOAD_CORRUPT;
     for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++)
-        if (gs_calib_check(&k.ch[ch]))
+        if (gs_calib_check(&kch[ch]))
             return GS_LOAD_CORRUPT;
     memcpy(cfg, &c, sizeof c);
-    memcpy(cal, &k, sizeof k);
+    memcpy(cal->ch, kch, sizeof kch);
     return GS_LOAD_OK;
 }
 

@@ -6,6 +6,7 @@
      cobs_decode HEX            -> cobs HEX STATUS
      codec ID HEX               -> codec ok HEX | codec err N   (generated decode, then encode)
      frame ID SEQ FLAGS HEX     -> frame HEX
+     udiv NUM DEN               -> udiv FAST EXACT (gs_udiv_q16 and C's / ; quotient < 2^16)
      boot CAUSE                 -> power-up with the EEPROM as it is; the boot frames follow
      rx HEX                     -> feed UART bytes
      sample A0..A7 P [N]        -> N (default 1) sample periods with these ADC counts
@@ -28,6 +29,7 @@
 #include "gs_app.h"
 #include "gs_cobs.h"
 #include "gs_crc.h"
+#include "gs_fixed.h"
 #include "gs_frame.h"
 #include "native_hal.h"
 
@@ -123,6 +125,9 @@ static void command(char *line)
             puthex(out, len);
             printf("\n");
         }
+    } else if (!strcmp(cmd, "udiv")) {
+        long num = arg(&save, 0), den = arg(&save, 1);
+        printf("udiv %u %lu\n", gs_udiv_q16((uint32_t)num, (uint16_t)den), (unsigned long)((uint32_t)num / (uint16_t)den));
     } else if (!strcmp(cmd, "frame")) {
         long id = arg(&save, 0), seq = arg(&save, 0), flags = arg(&save, 0);
         int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, 255);

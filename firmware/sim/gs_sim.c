@@ -8,10 +8,16 @@
      adc CH COUNT        channel CH (0-7 FSRs, 8 pressure) converts to COUNT from now on
      adcs C0 ... C8      all nine
      rx HEX              bytes into the UART receiver (paced by the simulated line, XON/XOFF respected)
+     adcq FIRST N C0..C8 ...  queue N ADC rows: round FIRST takes the first (a round = one sample; it starts
+                         when A0's conversion starts), the last row holds afterwards
+     rxat ROUND HEX      inject bytes into the UART when round ROUND starts (so a request lands
+                         between samples ROUND-1 and ROUND)
+     round               "round R": rounds started since power-up or the last reset
      reset               pulse the reset pin
      pc ADDR             jump the CPU to a byte address (fault injection: a hung main loop)
      stats               "stats CYCLES ISR_CYCLES BUSY_CYCLES ROUNDS CONVERSIONS TX_BYTES"
      eeprom_save         write the EEPROM to the --eeprom file now
+     profile [on]        "on": count cycles per instruction address; then "prof ADDR CYCLES" lines
    --pty: prints the pty's path on the first line, then runs in real time until killed or EOF on stdin. */
 #include <errno.h>
 #include <fcntl.h>
@@ -96,7 +102,7 @@ static void report(void)
 
 static int lockstep(void)
 {
-    static char line[1 << 18];
+    static char line[1 << 24];
     static uint8_t buf[1 << 17];
     while (fgets(line, sizeof line, stdin)) {
         char *save = NULL;
@@ -128,6 +134,27 @@ static int lockstep(void)
                 printf("error bad hex\n");
             else
                 sim_board_rx(&board, buf, (uint32_t)n);
+        } else if (!strcmp(cmd, "adcq")) {
+            char *f = strtok_r(NULL, " \t\r\n", &save), *nn = strtok_r(NULL, " \t\r\n", &save);
+            uint64_t first = f ? strtoull(f, NULL, 0) : 0;
+            long n = nn ? strtol(nn, NULL, 0) : 0;
+            uint16_t *rows = calloc((size_t)(n > 0 ? n : 1) * SIM_ADC_CHANNELS, sizeof *rows);
+            for (long i = 0; i < n * SIM_ADC_CHANNELS; i++) {
+                char *v = strtok_r(NULL, " \t\r\n", &save);
+                rows[i] = v ? (uint16_t)strtol(v, NULL, 0) : 0;
+            }
+            if (n > 0)
+                sim_board_queue_rows(&board, first, rows, (uint32_t)n);
+            free(rows);
+        } else if (!strcmp(cmd, "rxat")) {
+            char *r = strtok_r(NULL, " \t\r\n", &save);
+            int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
+            if (n < 0 || !r)
+                printf("error rxat needs ROUND and HEX\n");
+            else
+                sim_board_schedule_rx(&board, strtoull(r, NULL, 0), buf, (uint32_t)n);
+        } else if (!strcmp(cmd, "round")) {
+            printf("round %llu\n", (unsigned long long)board.round);
         } else if (!strcmp(cmd, "reset")) {
             sim_board_reset(&board);
         } else if (!strcmp(cmd, "pc")) {
@@ -138,6 +165,18 @@ static int lockstep(void)
                    (unsigned long long)board.cycles_isr, (unsigned long long)board.cycles_busy,
                    (unsigned long long)board.adc_rounds, (unsigned long long)board.conversions,
                    (unsigned long long)board.tx_total);
+        } else if (!strcmp(cmd, "profile")) {
+            /* "profile on" starts counting cycles per instruction address; "profile" prints and clears */
+            char *a = strtok_r(NULL, " \t\r\n", &save);
+            if (a && !strcmp(a, "on")) {
+                if (!board.profile)
+                    board.profile = calloc(0x20000, sizeof *board.profile);
+            } else if (board.profile) {
+                for (uint32_t i = 0; i < 0x20000; i++)
+                    if (board.profile[i])
+                        printf("prof %u %u\n", i * 2, board.profile[i]);
+                memset(board.profile, 0, 0x20000 * sizeof *board.profile);
+            }
         } else if (!strcmp(cmd, "eeprom_save")) {
             eeprom_save();
         } else {

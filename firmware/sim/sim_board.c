@@ -2,6 +2,7 @@
 #include "sim_board.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -23,6 +24,21 @@ static uint32_t count_to_mv(uint16_t count)
     return ((uint32_t)count * VCC_MV + 1022) / 1023;
 }
 
+/* A new sample round begins: take its scripted ADC row and release the bytes scheduled for it. */
+static void start_round(struct sim_board *b)
+{
+    if (b->nrows && b->round >= b->rows_base) {
+        uint64_t i = b->round - b->rows_base;
+        if (i >= b->nrows)
+            i = b->nrows - 1;
+        memcpy(b->adc_counts, b->rows[i], sizeof b->adc_counts);
+    }
+    while (b->sched_next < b->nsched && b->sched[b->sched_next].round <= b->round) {
+        struct sim_scheduled *s = &b->sched[b->sched_next++];
+        sim_board_rx(b, s->data, s->len);
+    }
+}
+
 static void adc_trigger(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
@@ -41,8 +57,11 @@ static void adc_trigger(struct avr_irq_t *irq, uint32_t value, void *param)
                       count_to_mv(b->adc_counts[8]));
         return;
     }
-    if (src == 0)
+    if (src == 0) {
         b->adc_rounds++;
+        start_round(b);
+        b->round++;
+    }
     avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0 + src), count_to_mv(b->adc_counts[src]));
 }
 
@@ -110,7 +129,10 @@ static void map_adc8(struct sim_board *b)
 
 static void strap_simulated(struct sim_board *b)
 {
-    /* D4 (PG5) held low tells the image it runs in the harness (BuildOption.simulated). */
+    /* D4 (PG5) held low tells the image it runs in the harness (BuildOption.simulated). The external
+       state is what simavr keeps for an input pin when the firmware turns its pull-up on. */
+    avr_ioport_external_t e = {.name = 'G', .mask = 1 << 5, .value = 0};
+    avr_ioctl(b->avr, AVR_IOCTL_IOPORT_SET_EXTERNAL('G'), &e);
     avr_raise_irq(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('G'), IOPORT_IRQ_PIN5), 0);
 }
 
@@ -143,7 +165,7 @@ int sim_board_init(struct sim_board *b, const char *elf_path)
     map_adc8(b);
     avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_OUT_TRIGGER), adc_trigger, b);
     avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_PIN5), servo_pin, b);
-    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('B'), IOPORT_IRQ_PIN7), busy_pin, b);
+    avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_IOPORT_GETIRQ('H'), IOPORT_IRQ_PIN4), busy_pin, b);
     avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_out, b);
     avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), uart_xon, b);
     avr_irq_register_notify(avr_io_getirq(b->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), uart_xoff, b);
@@ -173,11 +195,14 @@ void sim_board_run_us(struct sim_board *b, uint64_t us)
             b->rx_tail = (b->rx_tail + 1) % sizeof b->rx_queue;
         }
         uint64_t before = avr->cycle;
+        avr_flashaddr_t pc = avr->pc;
         uint8_t in_isr = avr->interrupts.running_ptr > 0;
         uint8_t busy = b->busy_pin;
         b->state = avr_run(avr);
         uint64_t dt = avr->cycle - before;
         b->cycles_total += dt;
+        if (b->profile)
+            b->profile[(pc >> 1) & 0x1FFFF] += (uint32_t)dt;
         if (in_isr)
             b->cycles_isr += dt;
         else if (busy)
@@ -205,6 +230,7 @@ void sim_board_reset(struct sim_board *b)
     b->avr->data[0x54] |= 1 << 1; /* MCUSR.EXTRF */
     b->busy_pin = 0;
     b->servo_high = 0;
+    b->round = 0;
     strap_simulated(b);
 }
 
@@ -212,4 +238,29 @@ int sim_board_eeprom(struct sim_board *b, uint8_t *data, uint32_t size, int writ
 {
     avr_eeprom_desc_t d = {.ee = data, .offset = 0, .size = size};
     return avr_ioctl(b->avr, write ? AVR_IOCTL_EEPROM_SET : AVR_IOCTL_EEPROM_GET, &d);
+}
+
+void sim_board_queue_rows(struct sim_board *b, uint64_t first, const uint16_t *rows, uint32_t n)
+{
+    if (b->nrows == 0)
+        b->rows_base = first;
+    if (b->nrows + n > b->rows_cap) {
+        b->rows_cap = (b->nrows + n) * 2;
+        b->rows = realloc(b->rows, (size_t)b->rows_cap * sizeof *b->rows);
+    }
+    memcpy(b->rows[b->nrows], rows, (size_t)n * sizeof *b->rows);
+    b->nrows += n;
+}
+
+void sim_board_schedule_rx(struct sim_board *b, uint64_t round, const uint8_t *data, uint32_t len)
+{
+    if (b->nsched == b->sched_cap) {
+        b->sched_cap = b->sched_cap ? 2 * b->sched_cap : 64;
+        b->sched = realloc(b->sched, (size_t)b->sched_cap * sizeof *b->sched);
+    }
+    struct sim_scheduled *s = &b->sched[b->nsched++];
+    s->round = round;
+    s->len = len;
+    s->data = malloc(len ? len : 1);
+    memcpy(s->data, data, len);
 }

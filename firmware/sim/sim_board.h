@@ -33,8 +33,27 @@ struct sim_board {
     uint32_t last_width_ns;                  /* the latest complete pulse, 0 = none yet */
     uint8_t busy_pin;
     uint64_t cycles_isr, cycles_busy, cycles_total;
+    uint32_t *profile;                       /* cycles per flash word address, when profiling */
     int state;                               /* last avr_run state */
+    /* Scripted input, one entry per sample round (a round starts when A0's conversion starts). */
+    uint64_t round;                          /* rounds since power-up or the last reset */
+    uint16_t (*rows)[SIM_ADC_CHANNELS];      /* queued ADC rows: round i takes rows[i - rows_base] */
+    uint32_t nrows, rows_cap;
+    uint64_t rows_base;
+    struct sim_scheduled *sched;             /* bytes to inject when a given round starts */
+    uint32_t nsched, sched_cap, sched_next;
 };
+
+struct sim_scheduled {
+    uint64_t round;
+    uint32_t len;
+    uint8_t *data;
+};
+
+/* Queue ADC rows for the coming rounds (the first for round `first`); afterwards the last row holds. */
+void sim_board_queue_rows(struct sim_board *b, uint64_t first, const uint16_t *rows, uint32_t n);
+/* Inject `data` into the UART receiver when round `round` starts (rounds in increasing order). */
+void sim_board_schedule_rx(struct sim_board *b, uint64_t round, const uint8_t *data, uint32_t len);
 
 /* Loads the ELF and wires everything; returns 0 on success (an error is printed). */
 int sim_board_init(struct sim_board *b, const char *elf_path);

@@ -11,8 +11,8 @@
 #define ADPS_FSR ((1 << ADPS2) | (1 << ADPS1) | (1 << ADPS0))
 #define ADPS_PRESSURE ((1 << ADPS2) | (1 << ADPS1))
 
-static volatile uint16_t round_buf[GS_BOARD_CHANNELS];
-static volatile uint16_t ready_buf[GS_BOARD_CHANNELS];
+static volatile uint16_t bufs[2][GS_BOARD_CHANNELS];
+static volatile uint8_t filling;      /* the buffer the ISR fills; the other one holds the last round */
 static volatile uint8_t slot;
 static volatile uint8_t busy;
 static volatile uint8_t ready;
@@ -50,16 +50,16 @@ ISR(TIMER2_COMPA_vect)
 ISR(ADC_vect)
 {
     uint8_t s = slot;
-    round_buf[s] = ADC;
+    bufs[filling][s] = ADC;
     if (++s < GS_BOARD_CHANNELS) {
         slot = s;
         start(s);
         return;
     }
+    /* Round complete: swap buffers instead of copying nine words in the interrupt. */
     if (ready)
         overruns++;
-    for (uint8_t i = 0; i < GS_BOARD_CHANNELS; i++)
-        ready_buf[i] = round_buf[i];
+    filling ^= 1;
     ready = 1;
     busy = 0;
 }
@@ -71,7 +71,7 @@ uint8_t gs_board_adc_take(uint16_t out[GS_BOARD_CHANNELS])
     got = ready;
     if (got) {
         for (uint8_t i = 0; i < GS_BOARD_CHANNELS; i++)
-            out[i] = ready_buf[i];
+            out[i] = bufs[filling ^ 1][i];
         ready = 0;
     }
     sei();

@@ -13,14 +13,15 @@ extern "C" {
 
 static uint16_t last_overruns;
 
-// D13 (PB7, the Mega's LED) is high while the main loop works: its duty cycle is the main loop's
-// share of the CPU, visible on a scope on the real board and measured by the simavr harness.
+// D7 (PH4) is high while the main loop works: its duty cycle is the main loop's share of the CPU,
+// for a scope on the real board and for the simavr harness. Not on port B: simavr 1.6 lets a PORTB
+// write override the Timer1 output on D11 (PB5), which would cut the servo pulse short there.
 static inline void busy(bool on)
 {
     if (on)
-        PORTB |= _BV(PB7);
+        PORTH |= _BV(PH4);
     else
-        PORTB &= (uint8_t)~_BV(PB7);
+        PORTH &= (uint8_t)~_BV(PH4);
 }
 
 void setup()
@@ -34,7 +35,7 @@ void setup()
     gs_board_uart_init();
     gs_board_servo_init();
     gs_app_init(cause, GS_BOARD_ATMEGA2560, options);
-    DDRB |= _BV(DDB7);
+    DDRH |= _BV(DDH4);
     gs_board_adc_init();
     // 250 ms: far above the longest main-loop pass (< 1 ms), far below anything a person would notice.
     wdt_enable(WDTO_250MS);

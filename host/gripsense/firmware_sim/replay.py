@@ -162,3 +162,81 @@ def run_native(core, trace: Trace) -> dict:
         elif m.name == "telemetry":
             out["telemetry"].append(_telemetry_list(m.fields))
     return out
+
+
+def run_simavr(trace: Trace, workdir) -> dict:
+    """The real AVR image in simavr on `trace`: ADC rows one per sample round, each command injected at the
+    start of its round (so it is handled between samples t-1 and t, as on the bench), config and calibration
+    preloaded into EEPROM (the image boots with them, as after a config_save). Telemetry runs at 1 kHz so that
+    the state and angle after every sample are observed on the wire; nothing decides on telemetry.
+
+    Determinants are not on the wire one by one: `determinants` lists the changes of the telemetry's latest D.
+    """
+    from pathlib import Path
+
+    from gripsense.firmware_sim.eeprom import default_calibration, image
+    from gripsense.firmware_sim.simavr import SimBoard
+
+    if not trace.pressure_sensor:
+        raise ValueError("the AVR image is built with the pressure sensor configured")
+    config = dict(trace.config)
+    config["telemetry_rate_hz"] = 1000
+    eeprom = Path(workdir) / "eeprom.bin"
+    eeprom.write_bytes(image(config, trace.calibration or default_calibration()))
+    out = {"replies": [], "events": [], "determinants": [], "servo": [], "states": [], "telemetry": []}
+    n = len(trace.adc)
+    with SimBoard(eeprom_path=eeprom) as sim:
+        for i in range(0, n, 2000):
+            chunk = trace.adc[i:i + 2000]
+            sim._cmd(f"adcq {i} {len(chunk)} " + " ".join(str(v) for row in chunk for v in row))
+        by_t: dict[int, bytes] = {}
+        pending: dict[int, int] = {}
+        seq = 0
+
+        def frame(name, fields, t):
+            nonlocal seq
+            seq = seq % 255 + 1
+            if t is not None:
+                pending[seq] = t
+            return encode_frame(name, _wire_fields(name, fields), seq)
+
+        by_t[0] = frame("identify_request", {"schema_hash": g.SCHEMA_HASH}, None)
+        for c in trace.commands:
+            by_t[c["t"]] = by_t.get(c["t"], b"") + frame(c["name"], c.get("fields", {}), c["t"])
+        for t in sorted(by_t):
+            sim._cmd(f"rxat {t} {by_t[t].hex()}")
+        while True:
+            sim.run_ms(50)
+            (line,) = sim._cmd("round")
+            if int(line.split()[1]) > n + 2:
+                break
+        sim.run_ms(5)
+        msgs = sim.messages
+    state, angle, det = int(g.GripState.OPEN), None, 0
+    last = None
+    for m in msgs:
+        f = m.fields
+        if m.is_reply:
+            if m.seq in pending:
+                out["replies"].append(_reply_dict(pending.pop(m.seq), m.name, f))
+        elif m.name == "event":
+            out["events"].append(_event_dict(f["time_ms"], f["event_index"], f["kind"], f["detail"], f["value"]))
+        elif m.name == "telemetry" and f["time_ms"] < n:
+            t = f["time_ms"]
+            if int(f["state"]) != state:
+                state = int(f["state"])
+                out["states"].append([t, STATE_NAMES[state]])
+            a = None if f["servo_angle_cdeg"] == -1 else f["servo_angle_cdeg"]
+            if a != angle:
+                angle = a
+                out["servo"].append([t, -1 if a is None else a, _pulse(a if a is not None else 0)])
+            if f["slip_determinant_micro"] != det:
+                det = f["slip_determinant_micro"]
+                out["determinants"].append([t, det])
+            out["telemetry"].append(_telemetry_list(f))
+            last = f
+    if last is not None:
+        out["final"] = {"state": STATE_NAMES[int(last["state"])],
+                        "angle_cdeg": last["servo_angle_cdeg"], "compensations": None}
+    out["telemetry_count"] = len(out["telemetry"])
+    return out

@@ -1,0 +1,181 @@
+"""The real AVR image in simavr (firmware/sim/gs_sim), driven in lock-step from Python.
+
+`SimBoard` owns one gs_sim process: set the nine ADC inputs, run simulated microseconds, read what
+the firmware sent (decoded frames) and the servo pulses measured on pin D11. Nothing is mocked:
+the bytes go through the simulated USART0, the pulses come from Timer1 on the simulated pin.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+from gripsense.errors import GripsenseError
+from gripsense.firmware_sim.build import build
+from gripsense.protocol.codec import Message
+from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
+
+
+class SimError(GripsenseError):
+    """The simulator failed or the firmware did not answer in simulated time."""
+
+
+@dataclass
+class Pulse:
+    rise_us: int
+    width_us: float
+
+
+@dataclass
+class SimStats:
+    cycles: int
+    isr_cycles: int
+    busy_cycles: int
+    adc_rounds: int
+    conversions: int
+    tx_bytes: int
+
+    @property
+    def cpu_share(self) -> float:
+        """Share of CPU cycles spent in interrupts or in main-loop work (D13 high)."""
+        return (self.isr_cycles + self.busy_cycles) / self.cycles if self.cycles else 0.0
+
+
+def symbol_address(elf: Path, name: str) -> int:
+    """Byte address of a symbol in the ELF (avr-nm)."""
+    out = subprocess.run(["avr-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[2] == name:
+            return int(parts[0], 16)
+    raise SimError(f"symbol {name} not in {elf}")
+
+
+class SimBoard:
+    """One simulated Mega 2560 running firmware/build/gripsense.elf."""
+
+    def __init__(self, eeprom_path: str | Path | None = None, adc: list[int] | None = None):
+        self.elf = build("avr")
+        self.binary = build("sim")
+        args = [str(self.binary)]
+        if eeprom_path is not None:
+            args += ["--eeprom", str(eeprom_path)]
+        args.append(str(self.elf))
+        self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True, bufsize=1)
+        self.decoder = FrameDecoder()
+        self.messages: list[Message] = []     # everything received, in order
+        self.pulses: list[Pulse] = []
+        self.time_us = 0
+        self._seq = 0
+        self._adc: list[int] | None = None
+        if adc is not None:
+            self.set_adc(adc)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+
+    def __enter__(self) -> "SimBoard":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ---- raw commands
+    def _cmd(self, line: str) -> list[str]:
+        try:
+            self.proc.stdin.write(line + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            raise SimError(f"gs_sim died: {self.proc.stderr.read()[-2000:]}") from None
+        out = []
+        while True:
+            got = self.proc.stdout.readline()
+            if not got:
+                raise SimError(f"gs_sim died on {line[:40]!r}: {self.proc.stderr.read()[-2000:]}")
+            got = got.rstrip("\n")
+            if got == ".":
+                return out
+            if got.startswith("error "):
+                raise SimError(got)
+            out.append(got)
+
+    def run_us(self, us: int) -> list[Message]:
+        """Advance `us` simulated microseconds; returns the frames the firmware completed meanwhile."""
+        new: list[Message] = []
+        for line in self._cmd(f"run {int(us)}"):
+            if line.startswith("tx "):
+                for item in self.decoder.feed(bytes.fromhex(line[3:])):
+                    if isinstance(item, DecodedFrame):
+                        new.append(item.message)
+            elif line.startswith("pulse "):
+                _, rise, width_ns = line.split()
+                self.pulses.append(Pulse(int(rise), int(width_ns) / 1000.0))
+            elif line.startswith("time "):
+                self.time_us = int(line.split()[1])
+            elif line == "crashed":
+                raise SimError("the simulated CPU crashed")
+        self.messages += new
+        return new
+
+    def run_ms(self, ms: float) -> list[Message]:
+        return self.run_us(int(ms * 1000))
+
+    def set_adc(self, counts: list[int]) -> None:
+        """The nine ADC inputs as counts (A0-A7 FSRs, A8 pressure), held until changed."""
+        if len(counts) != 9:
+            raise ValueError(f"nine ADC counts needed, got {len(counts)}")
+        counts = [int(c) for c in counts]
+        if counts != self._adc:
+            self._cmd("adcs " + " ".join(map(str, counts)))
+            self._adc = counts
+
+    def write(self, data: bytes) -> None:
+        """Bytes into the firmware's UART receiver (delivered at 1 Mbaud as simulated time runs)."""
+        for i in range(0, len(data), 30000):
+            self._cmd("rx " + data[i:i + 30000].hex())
+
+    def reset(self) -> None:
+        """Pulse the reset pin (as opening the USB serial port does); the EEPROM survives."""
+        self._cmd("reset")
+
+    def hang(self) -> None:
+        """Send the CPU into avr-libc's endless `__stop_program` loop with interrupts on: a hung main loop."""
+        self._cmd(f"pc {symbol_address(self.elf, '__stop_program')}")
+
+    def stats(self) -> SimStats:
+        (line,) = self._cmd("stats")
+        return SimStats(*(int(x) for x in line.split()[1:]))
+
+    # ---- protocol helpers
+    def next_seq(self) -> int:
+        self._seq = self._seq % 255 + 1
+        return self._seq
+
+    def request(self, name: str, timeout_ms: float = 100, seq: int | None = None, flags: int = 0,
+                **fields) -> Message:
+        """Send one request and run until its reply arrives (within `timeout_ms` simulated)."""
+        seq = self.next_seq() if seq is None else seq
+        self.write(encode_frame(name, fields, seq, flags))
+        for _ in range(int(timeout_ms)):
+            for m in self.run_us(1000):
+                if m.is_reply and m.seq == seq:
+                    return m
+        raise SimError(f"no reply to {name} (seq {seq}) within {timeout_ms} ms of simulated time")
+
+    def events(self, since: int = 0) -> list[Message]:
+        return [m for m in self.messages[since:] if m.name == "event"]
+
+    @property
+    def last_pulse_us(self) -> int | None:
+        """The latest servo pulse width, rounded to a microsecond (None before the first pulse)."""
+        return round(self.pulses[-1].width_us) if self.pulses else None
