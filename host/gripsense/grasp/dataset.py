@@ -103,6 +103,14 @@ class GraspDataset:
         return GraspDataset(*(np.concatenate([getattr(p, f) for p in parts]) for f in _FIELDS),
                             meta=dict(parts[0].meta))
 
+    def resampled(self, n: int, seed: int) -> "GraspDataset":
+        """The same samples with every cloud resampled to `n` points (seeded)."""
+        if n == self.num_points:
+            return self
+        rng = np.random.default_rng(seed)
+        points = np.stack([resample(p, n, rng) for p in self.points]).astype(np.float32)
+        return GraspDataset(points, *(getattr(self, f) for f in _FIELDS[1:]), meta=dict(self.meta, num_points=n))
+
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ from gripsense.errors import ConfigError, InputError
 from gripsense.grasp.models import ARCHITECTURES, HEADS, ModelConfig
 from gripsense.grasp.losses import LOSSES
 
-_PLAN_CHUNK = 32
+_PLAN_CHUNK = 8   # 8 x 1024 x 1024 distances: the table path of the sampler
 
 
 @dataclass

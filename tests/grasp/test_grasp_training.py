@@ -1,0 +1,145 @@
+"""Training, checkpoints, evaluation, prediction and the grasp CLI on tiny models."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from gripsense.cli import main
+from gripsense.errors import ConfigError, InputError
+from gripsense.grasp import GraspPrediction, predict_grasp
+from gripsense.grasp.checkpoint import load_checkpoint
+from gripsense.grasp.evaluate import evaluate_model
+from gripsense.grasp.predict import shipped_checkpoint
+from gripsense.grasp.rotations import to_rotation
+from gripsense.grasp.train import TrainConfig, train
+
+from grasp_testdata import box_dataset
+
+torch.set_num_threads(1)
+TINY = dict(width=0.125, batch_size=16, eval_every=5)
+
+
+@pytest.fixture(scope="module")
+def split():
+    data = box_dataset(24, 64, seed=3).augment((-20, -10, 0, 10, 20))
+    return data.split(0.25, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trained(split, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    result = train(TrainConfig(architecture="pointnet", epochs=25, **TINY), *split, out_dir=out,
+                   progress=lambda s: None)
+    return result, out
+
+
+def test_training_learns_the_box_yaw(trained, split):
+    result, out = trained
+    first, last = result.history[0]["train_loss"], result.history[-1]["train_loss"]
+    assert last < 0.6 * first
+    untrained = train(TrainConfig(architecture="pointnet", epochs=1, lr=1e-9, **TINY), *split, progress=lambda s: None)
+    assert result.errors["mean_deg"] < 0.7 * untrained.errors["mean_deg"]
+    assert (out / "model.pt").is_file() and (out / "loss.png").stat().st_size > 1000
+    history = json.loads((out / "history.json").read_text())
+    assert len(history["history"]) == 25
+
+
+def test_checkpoint_round_trip_predicts_the_same(trained, split):
+    result, out = trained
+    model = load_checkpoint(out / "model.pt")
+    again = evaluate_model(model, split[1])
+    assert np.isclose(again.mean_deg, result.errors["mean_deg"], atol=1e-3)
+    assert model.record["train"]["architecture"] == "pointnet"
+
+
+def test_every_combination_trains_a_step(split):
+    train_set, test_set = split
+    for arch in ("pointnet2", "pointnet2-msg"):
+        for head, loss, variant, symmetric in (("quat", "euclidean", "A", False), ("6d", "geodesic", "B", True)):
+            r = train(TrainConfig(architecture=arch, head=head, loss=loss, variant=variant, symmetric=symmetric,
+                                  epochs=1, **TINY), train_set, test_set, progress=lambda s: None)
+            assert np.isfinite(r.history[0]["train_loss"]) and np.isfinite(r.errors["mean_deg"])
+
+
+def test_predict_grasp_with_a_checkpoint_and_with_pca(trained, split):
+    _, out = trained
+    cloud = split[1].points[0]
+    p = predict_grasp(cloud, out / "model.pt")
+    assert isinstance(p, GraspPrediction) and p.source == "pointnet"
+    assert np.isclose(np.linalg.norm(p.quaternion_wxyz), 1.0) and p.quaternion_wxyz[0] >= 0
+    assert p.position_m.shape == (3,)
+    pca = predict_grasp(cloud, "pca")
+    assert pca.source == "pca"
+    m = to_rotation(pca.quaternion_wxyz).as_matrix()
+    assert np.allclose(m[:, 2], [0, 0, -1])
+    assert set(p.to_dict()) == {"quaternion", "position", "source"}
+
+
+def test_default_model_is_the_shipped_checkpoint_or_pca(monkeypatch, split):
+    monkeypatch.delenv("GRIPSENSE_GRASP_CHECKPOINT", raising=False)
+    p = predict_grasp(split[1].points[0])
+    assert p.source == ("pointnet2" if shipped_checkpoint() is not None else "pca")
+    monkeypatch.setenv("GRIPSENSE_GRASP_CHECKPOINT", "pca")
+    assert predict_grasp(split[1].points[0]).source == "pca"
+
+
+def test_bad_checkpoints_and_clouds_are_refused(tmp_path, trained):
+    with pytest.raises(ConfigError, match="no such file"):
+        predict_grasp(np.random.default_rng(0).normal(size=(100, 3)), tmp_path / "none.pt")
+    (tmp_path / "bad.pt").write_bytes(b"garbage")
+    with pytest.raises(ConfigError, match="unreadable"):
+        load_checkpoint(tmp_path / "bad.pt")
+    payload = torch.load(trained[1] / "model.pt", weights_only=True)
+    payload["model"]["width"] = 0.5
+    torch.save(payload, tmp_path / "mismatch.pt")
+    with pytest.raises(ConfigError, match="does not match"):
+        load_checkpoint(tmp_path / "mismatch.pt")
+    with pytest.raises(InputError, match="NaN"):
+        predict_grasp(np.full((100, 3), np.nan), "pca")
+    with pytest.raises(InputError, match="only 3 points"):
+        predict_grasp(np.zeros((3, 3)), "pca")
+
+
+def test_cli_predict_json_and_errors(tmp_path, trained, split, capsys):
+    cloud = tmp_path / "cloud.npy"
+    np.save(cloud, split[1].points[0].astype(np.float64))
+    assert main(["grasp", "predict", "--cloud", str(cloud), "--checkpoint", str(trained[1] / "model.pt"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert len(out["quaternion"]) == 4 and len(out["position"]) == 3 and out["source"] == "pointnet"
+    assert main(["grasp", "predict", "--cloud", str(tmp_path / "missing.npy")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "missing.npy" in err
+
+
+def test_cli_train_eval_and_table1_reduced(tmp_path, capsys):
+    data = box_dataset(12, 64, seed=5).augment((-10, 0, 10))
+    path = data.save(tmp_path / "d.npz")
+    assert main(["grasp", "train", "--dataset", str(path), "--out", str(tmp_path / "r"), "--arch", "pointnet",
+                 "--epochs", "2", "--width", "0.125", "--batch-size", "8"]) == 0
+    assert "test error" in capsys.readouterr().out
+    assert main(["grasp", "eval", "--dataset", str(path), "--checkpoint", str(tmp_path / "r" / "model.pt"),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["samples"] == 6  # 2 of 12 captures, 3 copies each
+    assert main(["grasp", "table1", "--dataset", str(path), "--out", str(tmp_path / "t"), "--epochs", "1",
+                 "--width", "0.0625", "--batch-size", "8"]) == 0
+    text = capsys.readouterr().out
+    assert "euclidean" in text and "geodesic" in text and "29.6" in text
+    assert (tmp_path / "t" / "loss_curves.png").is_file()
+    assert len(json.loads((tmp_path / "t" / "table1.json").read_text())) == 8
+
+
+def test_torchrun_two_processes_train_one_model(tmp_path):
+    data = box_dataset(8, 32, seed=6)
+    path = data.save(tmp_path / "d.npz")
+    gripsense = [a for a in (sys.prefix + "/bin/gripsense",)][0]
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29517", gripsense,
+           "grasp", "train", "--dataset", str(path), "--out", str(tmp_path / "ddp"), "--arch", "pointnet",
+           "--epochs", "2", "--width", "0.125", "--batch-size", "6", "--threads", "1", "--device", "cpu"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    record = load_checkpoint(tmp_path / "ddp" / "model.pt").record
+    assert record["world_size"] == 2
