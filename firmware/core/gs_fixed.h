@@ -8,9 +8,11 @@
 #include <avr/pgmspace.h>
 #define GS_ROM PROGMEM
 #define gs_rom_i16(p) ((int16_t)pgm_read_word(p))
+#define gs_rom_u16(p) ((uint16_t)pgm_read_word(p))
 #else
 #define GS_ROM
 #define gs_rom_i16(p) (*(p))
+#define gs_rom_u16(p) (*(p))
 #endif
 
 /* floor(num / den) when the quotient is known to be < 2^16: 16 steps of shift-and-subtract instead of

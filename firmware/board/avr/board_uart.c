@@ -5,13 +5,13 @@
 #include "gs_board.h"
 #include "gs_hal.h"
 
-#define RX_SIZE 256   /* 2.5 ms of line at 1 Mbaud: more than the longest main-loop pass */
-#define TX_SIZE 512   /* a reply plus several telemetry frames */
-
-static volatile uint8_t rx_buf[RX_SIZE];
-static volatile uint8_t rx_head, rx_tail;   /* 8-bit indices wrap by themselves at 256 */
-static volatile uint8_t tx_buf[TX_SIZE];
-static volatile uint16_t tx_head, tx_tail;
+/* Both rings are 256 bytes so that 8-bit indices wrap by themselves: the transmit interrupt runs once
+   per byte (100,000 times a second at full line rate) and must be short. RX: 2.5 ms of line, more than
+   the longest main-loop pass. TX: the longest reply (kept free for it) plus a telemetry frame and events. */
+static volatile uint8_t rx_buf[256];
+static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t tx_buf[256];
+static volatile uint8_t tx_head, tx_tail;
 
 void gs_board_uart_init(void)
 {
@@ -38,8 +38,9 @@ ISR(USART0_UDRE_vect)
         UCSR0B &= (uint8_t)~(1 << UDRIE0);
         return;
     }
-    UDR0 = tx_buf[tx_tail];
-    tx_tail = (uint16_t)((tx_tail + 1) % TX_SIZE);
+    uint8_t t = tx_tail;
+    UDR0 = tx_buf[t];
+    tx_tail = (uint8_t)(t + 1);
 }
 
 int16_t gs_board_uart_getc(void)
@@ -53,23 +54,16 @@ int16_t gs_board_uart_getc(void)
 
 uint16_t gs_hal_tx_free(void)
 {
-    uint16_t head, tail;
-    cli();
-    head = tx_head;
-    tail = tx_tail;
-    sei();
-    return (uint16_t)((tail + TX_SIZE - head - 1) % TX_SIZE);
+    return (uint8_t)(tx_tail - tx_head - 1); /* 8-bit reads are atomic */
 }
 
 uint8_t gs_hal_tx(const uint8_t *data, uint8_t len)
 {
     if (gs_hal_tx_free() < len)
         return 0;
-    uint16_t head = tx_head; /* only this function moves the head */
-    for (uint8_t i = 0; i < len; i++) {
-        tx_buf[head] = data[i];
-        head = (uint16_t)((head + 1) % TX_SIZE);
-    }
+    uint8_t head = tx_head; /* only this function moves the head */
+    for (uint8_t i = 0; i < len; i++)
+        tx_buf[head++] = data[i];
     cli();
     tx_head = head;
     UCSR0B |= (uint8_t)(1 << UDRIE0);

@@ -91,6 +91,7 @@ def run_reference(trace: Trace) -> dict:
             out["servo"].append([t, -1 if angle is None else angle, _pulse(angle if angle is not None else 0)])
         if res.telemetry is not None:
             out["telemetry"].append(_telemetry_list(res.telemetry))
+        out.setdefault("after", []).append((int(core.state), -1 if core.angle is None else core.angle))
     out["final"] = {"state": STATE_NAMES[int(core.state)], "angle_cdeg": -1 if core.angle is None else core.angle,
                     "compensations": core.compensations}
     return out
@@ -164,13 +165,14 @@ def run_native(core, trace: Trace) -> dict:
     return out
 
 
-def run_simavr(trace: Trace, workdir) -> dict:
+def run_simavr(trace: Trace, workdir, telemetry_rate_hz: int = 200) -> dict:
     """The real AVR image in simavr on `trace`: ADC rows one per sample round, each command injected at the
     start of its round (so it is handled between samples t-1 and t, as on the bench), config and calibration
-    preloaded into EEPROM (the image boots with them, as after a config_save). Telemetry runs at 1 kHz so that
-    the state and angle after every sample are observed on the wire; nothing decides on telemetry.
+    preloaded into EEPROM (the image boots with them, as after a config_save).
 
-    Determinants are not on the wire one by one: `determinants` lists the changes of the telemetry's latest D.
+    Telemetry runs at `telemetry_rate_hz` (nothing decides on it): `observed` lists (t, state, angle) at each
+    telemetry frame, to compare with the reference's `after[t]`; `determinants` lists the changes of the
+    telemetry's latest D (single determinants are not on the wire).
     """
     from pathlib import Path
 
@@ -180,7 +182,7 @@ def run_simavr(trace: Trace, workdir) -> dict:
     if not trace.pressure_sensor:
         raise ValueError("the AVR image is built with the pressure sensor configured")
     config = dict(trace.config)
-    config["telemetry_rate_hz"] = 1000
+    config["telemetry_rate_hz"] = telemetry_rate_hz
     eeprom = Path(workdir) / "eeprom.bin"
     eeprom.write_bytes(image(config, trace.calibration or default_calibration()))
     out = {"replies": [], "events": [], "determinants": [], "servo": [], "states": [], "telemetry": []}
@@ -234,6 +236,7 @@ def run_simavr(trace: Trace, workdir) -> dict:
                 det = f["slip_determinant_micro"]
                 out["determinants"].append([t, det])
             out["telemetry"].append(_telemetry_list(f))
+            out.setdefault("observed", []).append((t, int(f["state"]), f["servo_angle_cdeg"]))
             last = f
     if last is not None:
         out["final"] = {"state": STATE_NAMES[int(last["state"])],
