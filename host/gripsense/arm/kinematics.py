@@ -121,7 +121,7 @@ _ROTATION_WEIGHT_M = 0.1
 
 def inverse_kinematics(target: Pose, tcp: Pose | None = None, seed_rad=None,
                        position_tol_m: float = 1e-5, rotation_tol_rad: float = 1e-4,
-                       extra_seeds: int = 6, rng_seed: int = 0) -> IKResult:
+                       extra_seeds: int = 12, rng_seed: int = 0) -> IKResult:
     """Joint angles within the limits that put the TCP at `target` (base frame).
 
     Bounded least squares (scipy `least_squares`, trust-region reflective) from `seed_rad`
