@@ -39,7 +39,8 @@ def _run(args) -> int:
     lab = report.labels
     lat, servo = report.latency_ms, report.servo_response_ms
     print(f"stepped speed: {report.speed_sim_s_per_wall_s:.1f} simulated s per wall s "
-          f"(through GripperLink over emu://: {report.speed_link_sim_s_per_wall_s:.1f})")
+          f"(through GripperLink over emu://: {report.speed_link_sim_s_per_wall_s:.1f}; "
+          f"{report.speed_sim_s_per_cpu_s:.1f} per CPU s)")
     print(f"lifts: {report.lifts} ({lab['slipped']} slipped >= 1 mm, {lab['held']} held < 0.2 mm, "
           f"{lab['marginal']} marginal)")
     print(f"paper defaults (threshold 0.005, window 16, ignore 3 after lift): detection rate "

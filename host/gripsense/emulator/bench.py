@@ -156,6 +156,7 @@ class Report:
     labels: dict
     speed_sim_s_per_wall_s: float
     speed_link_sim_s_per_wall_s: float
+    speed_sim_s_per_cpu_s: float
     detection_rate: float
     false_alarm_rate: float
     latency_ms: dict
@@ -168,14 +169,23 @@ class Report:
 
 
 def measure_speed(seconds: float = 5.0) -> tuple[float, float]:
-    """(bare board, through GripperLink over emu://) simulated seconds per wall second."""
+    """Simulated seconds per wall second (bare board; through GripperLink over emu://) and per CPU second.
+
+    A bottle is closed on, held and lifted (slipping, compensated) with telemetry at 100 Hz. Wall
+    figures depend on what else the machine runs; the CPU figure much less.
+    """
     from gripsense.emulator.board import BoardOptions, EmulatedBoard
     from gripsense.protocol.link import GripperLink
     board = EmulatedBoard(BoardOptions(object="bottle", seed=1))
+    board.core.handle("config_set", {"param": g.ConfigParam.CLOSING_SPEED_CDEG_PER_S, "value": 6000})
     board.core.handle("grip_close", {})
-    t0 = time.perf_counter()
-    board.step(int(seconds * 1000))
+    t0, c0 = time.perf_counter(), time.process_time()
+    board.step(int(seconds * 500))
+    board.core.handle("grip_lift", {})
+    board.world.start_lift()
+    board.step(int(seconds * 500))
     bare = seconds / (time.perf_counter() - t0)
+    cpu = seconds / (time.process_time() - c0)
     with GripperLink.open("emu://?object=bottle&seed=1") as link:
         link.grip_close()
         t0 = time.perf_counter()
@@ -183,7 +193,7 @@ def measure_speed(seconds: float = 5.0) -> tuple[float, float]:
         while link.port.board.output_waiting:
             time.sleep(0.001)
         linked = seconds / (time.perf_counter() - t0)
-    return bare, linked
+    return bare, linked, cpu
 
 
 def _stats(values) -> dict:
@@ -196,7 +206,7 @@ def _stats(values) -> dict:
 
 def run(lifts: int = 200, seed: int = 0, progress=None) -> tuple[Report, list[Lift]]:
     """The whole benchmark; `progress(i, n)` is called after each lift."""
-    bare, linked = measure_speed()
+    bare, linked, cpu = measure_speed()
     trials = []
     for i in range(lifts):
         trials.append(run_lift(seed * 1_000_003 + i))
@@ -232,7 +242,7 @@ def run(lifts: int = 200, seed: int = 0, progress=None) -> tuple[Report, list[Li
     for t in [t for t in trials if t.label == "slipped"][:20]:
         servo += run_lift(t.seed, compensate=True).servo_move_delay_ms
     row, lat = default
-    report = Report(len(trials), labels, bare, linked, row["detection_rate"], row["false_alarm_rate"],
+    report = Report(len(trials), labels, bare, linked, cpu, row["detection_rate"], row["false_alarm_rate"],
                     _stats(lat), _stats(servo), sweep, by_object)
     return report, trials
 

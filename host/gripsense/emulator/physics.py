@@ -184,6 +184,8 @@ class World:
         self.vacuum_pa = 0.0
         self._slide_speed = 0.0
         self._jitter = np.zeros(2)
+        self._width_key, self._width = None, None
+        self._share_key, self._share = None, None
         self._ku = np.exp(-0.5 * ((SENSOR_U - self.offset_u) / SPREAD_U_M) ** 2)
 
     # -- commands from the arm side --------------------------------------------------------------
@@ -229,8 +231,10 @@ class World:
         if not self.present:
             return np.zeros(STRIPS)
         # height on the object of each strip: the pad centre is gripper_z above the table
-        z_on_object = (self.gripper_z - self.object_z) + STRIP_V
-        squeeze = width_at(self.spec, z_on_object) - gap
+        dz = self.gripper_z - self.object_z
+        if dz != self._width_key:                 # most samples: nothing moved vertically
+            self._width_key, self._width = dz, width_at(self.spec, dz + STRIP_V)
+        squeeze = self._width - gap
         squeeze = np.clip(squeeze, 0.0, None)
         k_obj = self.stiffness / STRIPS
         k_pad = PAD_E_PA * (PAD_HEIGHT_M / STRIPS) * CONTACT_WIDTH_M / PAD_THICKNESS_M / 2.0   # two pads in series
@@ -242,16 +246,22 @@ class World:
         # shear moment: a tangential load on the pad surface moves the pressure centre along v
         shift = float(np.clip(-self.shear / 2.0 * SHEAR_ARM_M / (normal + 1e-9), -0.01, 0.01))
         level = JITTER_M * min(1.0, abs(self._slide_speed) / JITTER_SPEED_M_S)
-        jaw_shift = np.repeat(shift + level * self._jitter, 4)
-        dv = (SENSOR_V[:, None] - (STRIP_V[None, :] + jaw_shift[:, None]))
-        w = np.exp(-0.5 * (dv / SPREAD_V_M) ** 2) * self._ku[:, None]
-        out = np.empty(8)
-        for jaw in (slice(0, 4), slice(4, 8)):
-            wj = w[jaw]
-            out[jaw] = SENSOR_SHARE * (wj / (wj.sum(axis=0, keepdims=True) + 1e-12)) @ strip_n
-        return out
+        key = (shift + level * float(self._jitter[0]), shift + level * float(self._jitter[1]))
+        if key != self._share_key:                # unchanged while the grip is still: reuse
+            jaw_shift = np.repeat(np.array(key), 4)
+            dv = (SENSOR_V[:, None] - (STRIP_V[None, :] + jaw_shift[:, None]))
+            w = np.exp(-0.5 * (dv / SPREAD_V_M) ** 2) * self._ku[:, None]
+            share = np.empty_like(w)
+            for jaw in (slice(0, 4), slice(4, 8)):
+                share[jaw] = SENSOR_SHARE * w[jaw] / (w[jaw].sum(axis=0, keepdims=True) + 1e-12)
+            self._share_key, self._share = key, share
+        return self._share @ strip_n
 
     def _dynamics(self, dt: float, normal: float) -> None:
+        if (self.object_z == 0.0 and self.object_v == 0.0 and self.gripper_v == 0.0 and self.sticking
+                and self.gripper_z - self.grasp_h0 - self.slide == 0.0):
+            self.shear, self._slide_speed = 0.0, 0.0
+            return                                # resting on the table, pads unloaded in shear
         m = self.mass
         k = SHEAR_STIFFNESS_N_M if normal > 0 else 0.0
         n_sub = max(1, math.ceil(math.sqrt(SHEAR_STIFFNESS_N_M / m) * dt / 0.3))
