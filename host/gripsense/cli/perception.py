@@ -149,6 +149,8 @@ def _setup_fig3(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--tilt", type=float, default=0.0, help="camera tilt in degrees (0 = straight down)")
     p.add_argument("--json", action="store_true", help="print the rows as JSON")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="repeat over this many scenes per object and summarise agreement with the paper")
     p.add_argument("--checkpoint", help="Mask R-CNN checkpoint for the masks (default: depth segmenter)")
     _add_vacuum_options(p)
 
@@ -159,7 +161,10 @@ def _run_fig3(args) -> int:
     from gripsense.perception.fig3 import reproduce
     from gripsense.vacuum.plot import plot_decisions
 
-    rows = reproduce(args.seed, _vacuum_params(args), checkpoint=args.checkpoint, tilt_rad=math.radians(args.tilt))
+    params = _vacuum_params(args)
+    if args.seeds > 1:
+        return _fig3_summary(args, params)
+    rows = reproduce(args.seed, params, checkpoint=args.checkpoint, tilt_rad=math.radians(args.tilt))
     if args.json:
         print(json.dumps([r.to_dict() for r in rows], indent=2))
     else:
@@ -173,6 +178,36 @@ def _run_fig3(args) -> int:
     plot_decisions([(r.name, r.points, r.ours) for r in rows], args.out,
                    suptitle="Vacuum suitability on synthetic D435i renders (threshold 3.4 cm)")
     print(f"figure written to {args.out}", file=sys.stderr)
+    return 0
+
+
+def _fig3_summary(args, params) -> int:
+    import math
+
+    import numpy as np
+
+    from gripsense.perception.fig3 import PAPER_SUITABLE, reproduce
+
+    by_object: dict[str, list] = {}
+    for k in range(args.seeds):
+        for r in reproduce(args.seed + k, params, checkpoint=args.checkpoint, tilt_rad=math.radians(args.tilt)):
+            by_object.setdefault(r.name, []).append(r)
+        print(f"scene set {k + 1}/{args.seeds}", file=sys.stderr, flush=True)
+    summary = {}
+    print(f"{'object':<13} {'paper says':>10} {'gripsense right':>16} {'median cm':>10} {'paper alg. right':>17} {'median cm':>10}")
+    for name, rows in by_object.items():
+        want = PAPER_SUITABLE[name]
+        ours = sum(r.ours.suitable == want for r in rows)
+        theirs = sum(r.paper.suitable == want for r in rows)
+        d_ours = float(np.median([r.ours.diameter_m for r in rows]))
+        d_paper = float(np.median([r.paper.diameter_m for r in rows]))
+        summary[name] = {"paper_suitable": want, "gripsense_correct": ours, "paper_algorithm_correct": theirs,
+                         "scenes": len(rows), "gripsense_median_diameter_m": d_ours,
+                         "paper_algorithm_median_diameter_m": d_paper}
+        print(f"{name:<13} {('vacuum' if want else 'jaw'):>10} {ours:>9}/{len(rows):<6} {d_ours * 100:10.2f}"
+              f" {theirs:>10}/{len(rows):<6} {d_paper * 100:10.2f}")
+    if args.json:
+        print(json.dumps(summary, indent=2))
     return 0
 
 
