@@ -63,6 +63,9 @@ void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options)
     gs_app.cache_seq = -1;
     gs_rx_init(&gs_app.rx);
     gs_grip_init(&gs_app.grip);
+    /* A lone delimiter first ends whatever partial frame a reset cut off on the line. */
+    static const uint8_t delimiter = 0;
+    gs_hal_tx(&delimiter, 1);
     uint8_t load = gs_store_load(&gs_app.cfg, &gs_app.cal);
     for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++)
         gs_calib_prepare(&gs_app.cal, ch);
