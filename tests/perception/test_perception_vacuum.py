@@ -102,3 +102,13 @@ def test_paper_fig3_decisions_on_synthetic_renders(name, suitable):
         # The grasp point lies on the top face, near the object's axis.
         top = f.truth.T_base_object[:3, 3]
         assert np.hypot(*(d.grasp_point[:2] - top[:2])) < 0.01
+
+
+def test_empty_mask_and_missing_depth_give_no_object_found():
+    f = scene_camera("box", seed=2).capture()
+    empty = np.zeros_like(f.truth.mask)
+    pts = object_cloud(f, empty, f.truth.T_base_camera)
+    assert pts.shape == (0, 3)
+    assert "no object found" in check(pts).reason
+    f.depth_m[f.truth.mask] = np.nan        # the camera saw nothing on the object
+    assert "no object found" in check(object_cloud(f, f.truth.mask, f.truth.T_base_camera)).reason
