@@ -1,0 +1,117 @@
+"""CLI: `gripsense pick`, `gripsense experiment` and `gripsense bench pick`."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from gripsense.errors import InputError
+
+
+def register(commands) -> None:
+    commands.add("pick", "pick one object and place it (the bench from the cell file, or --sim)", _pick, _pick_args)
+    commands.add("experiment", "the paper's 100-pick experiment in simulation", _experiment, _experiment_args)
+    commands.group("bench", "measure speed and accuracy")
+    commands.add("bench pick", "time per simulated pick, by stage", _bench, _bench_args)
+
+
+def _common(p) -> None:
+    p.add_argument("--cell", help="cell TOML (default: the packaged example; needed on the bench)")
+    p.add_argument("--firmware", choices=("emulator", "simavr"), default="emulator",
+                   help="simulated gripper firmware: the Python emulator or the real AVR image in simavr")
+    p.add_argument("--no-compensation", action="store_true",
+                   help="ablation: the firmware holds its first grip and never compensates")
+    p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def _pick_args(p) -> None:
+    p.add_argument("--sim", action="store_true",
+                   help="simulated Lite 6, synthetic camera and firmware emulator; no hardware, no config needed")
+    p.add_argument("--object", default="bottle", help="simulation: ball, bottle, paper_cup, box or wooden_block")
+    p.add_argument("--seed", type=int, default=0, help="simulation: the scene (pose, mass, friction, noise)")
+    p.add_argument("--run-dir", help="folder for report.json, traces, plots and log (default runs/pick-...)")
+    p.add_argument("--no-run-dir", action="store_true", help="write no run folder")
+    p.add_argument("--detector", help="Mask R-CNN checkpoint (default: the depth segmenter)")
+    p.add_argument("--grasp-model", help="grasp checkpoint, or 'pca' (default: the shipped PointNet++)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _common(p)
+
+
+def _pick(args) -> int:
+    from gripsense.pipeline.pick import PickOptions, check_options, run_pick
+    run_dir = None
+    if not args.no_run_dir:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        name = f"pick-{stamp}-{args.object}-s{args.seed}" if args.sim else f"pick-{stamp}"
+        run_dir = args.run_dir or str(Path("runs") / name)
+    opts = PickOptions(sim=args.sim, object=args.object, seed=args.seed, firmware=args.firmware, cell=args.cell,
+                       run_dir=run_dir, compensation=not args.no_compensation, detector=args.detector,
+                       grasp_model=args.grasp_model, quiet=args.quiet or args.json)
+    check_options(opts)
+    result = run_pick(opts)
+    if args.json:
+        print(result.to_json())
+    else:
+        verdict = "placed" if result.success else f"FAILED: {result.failure_reason}"
+        print(f"{result.object}: {result.tool or 'no tool'}: {verdict}")
+        if result.run_dir:
+            print(f"run folder: {result.run_dir}")
+    return 0 if result.success else 1
+
+
+def _experiment_args(p) -> None:
+    p.add_argument("--trials-per-object", type=int, default=20, help="picks per object (paper: 20)")
+    p.add_argument("--objects", nargs="+", help="objects to run (default: all five)")
+    p.add_argument("--seed", type=int, default=0, help="experiment seed (trial k uses seed*1000+k)")
+    p.add_argument("--out", help="report folder (default runs/experiment-...)")
+    _common(p)
+
+
+def _experiment(args) -> int:
+    from gripsense.pipeline.experiment import run_experiment, table
+    if args.seed < 0:
+        raise InputError(f"--seed {args.seed}: use a non-negative integer")
+    out = Path(args.out or Path("runs") / f"experiment-{time.strftime('%Y%m%d-%H%M%S')}")
+    say = (lambda _t: None) if args.json else (lambda t: print(t, file=sys.stderr, flush=True))
+    result = run_experiment(args.trials_per_object, args.objects, args.seed, not args.no_compensation,
+                            args.firmware, args.cell, out, say)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(table(result))
+        print(f"report: {out}")
+    return 0
+
+
+def _bench_args(p) -> None:
+    p.add_argument("--picks", type=int, default=5, help="simulated picks (one per object, round robin)")
+    p.add_argument("--firmware", choices=("emulator", "simavr"), default="emulator")
+    p.add_argument("--json", action="store_true")
+
+
+def _bench(args) -> int:
+    from gripsense.objects import OBJECTS
+    from gripsense.pipeline.pick import PickOptions, run_pick
+    if args.picks < 1:
+        raise InputError("--picks must be at least 1")
+    names = list(OBJECTS)
+    totals: dict[str, float] = {}
+    ok = 0
+    for i in range(args.picks):
+        r = run_pick(PickOptions(sim=True, object=names[i % len(names)], seed=i, firmware=args.firmware, quiet=True))
+        ok += r.success
+        for k, v in r.timings_s.items():
+            totals[k] = totals.get(k, 0.0) + v
+    per_pick = {k: v / args.picks for k, v in totals.items()}
+    out = {"picks": args.picks, "successes": ok, "seconds_per_pick": per_pick,
+           "picks_per_hour": 3600.0 / per_pick["total"]}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{args.picks} simulated picks ({ok} placed), seconds per pick by stage:")
+    for k, v in sorted(per_pick.items(), key=lambda kv: -kv[1]):
+        print(f"  {k:16} {v:7.3f}")
+    print(f"100 picks take about {per_pick['total'] * 100 / 60:.1f} minutes on this machine")
+    return 0

@@ -1,0 +1,114 @@
+"""The pick's view of the gripper board: grip commands, the events they cause, and the traces.
+
+Works over any GripperLink (the real board, the emulator, the AVR image in simavr). Slip
+detection and compensation run on the board; the host starts the grip, notifies the lift,
+releases, and records what the board reports. Times are firmware seconds since the session began.
+"""
+
+from __future__ import annotations
+
+import threading
+
+from gripsense.errors import HardwareError
+from gripsense.protocol import generated as g
+from gripsense.protocol.codec import Message
+from gripsense.protocol.link import GripperLink
+from gripsense.protocol.units import TelemetrySample
+from gripsense.slip.analyze import Trace
+from gripsense.slip.record import phase_name
+
+EVENT_NAMES = {int(k): k.name.lower() for k in g.EventKind}
+
+
+class GripperSession:
+    """Commands and recordings of one pick."""
+
+    def __init__(self, link: GripperLink, clock, telemetry_hz: int = 200):
+        self.link, self.clock = link, clock
+        self.events: list[dict] = []
+        self.samples: list[tuple[float, TelemetrySample]] = []
+        self._lock = threading.Lock()
+        self._t0_ms: int | None = None
+        self._unsubscribe = link.subscribe(self._on_message)
+        link.config_set("telemetry_rate_hz", telemetry_hz)
+        self.slip_threshold = link.config_get("slip_threshold_micro") / 1e6
+        self.correlation_window = link.config_get("correlation_window")
+
+    def close(self) -> None:
+        self._unsubscribe()
+
+    def _seconds(self, time_ms: int) -> float:
+        if self._t0_ms is None:
+            self._t0_ms = time_ms
+        return (time_ms - self._t0_ms) / 1000.0
+
+    def _on_message(self, msg: Message) -> None:
+        with self._lock:
+            if msg.name == "telemetry":
+                self.samples.append((self._seconds(msg["time_ms"]), TelemetrySample.from_message(msg)))
+            elif msg.name == "event":
+                f = msg.fields
+                self.events.append({"t_s": self._seconds(f["time_ms"]),
+                                    "kind": EVENT_NAMES.get(int(f["kind"]), f"kind{int(f['kind'])}"),
+                                    "detail": int(f["detail"]), "value": int(f["value"])})
+
+    def kinds(self, since: int = 0) -> list[str]:
+        with self._lock:
+            return [e["kind"] for e in self.events[since:]]
+
+    def state(self) -> str:
+        with self._lock:
+            return self.samples[-1][1].state if self.samples else "unknown"
+
+    def disable_compensation(self) -> None:
+        """The ablation: the board holds its first grip and never compensates."""
+        self.link.config_set("max_compensations", 0)
+
+    def close_until_contact(self, timeout_s: float = 4.0, settle_s: float = 0.3) -> bool:
+        """Stage 1: close until the board reports contact, then let the grip settle. False: no contact."""
+        seen = len(self.events)
+        self.link.grip_close()
+        t_end = self.clock.now() + timeout_s
+        while self.clock.now() < t_end:
+            self.clock.wait(0.01)
+            new = self.kinds(seen)
+            if "contact" in new:
+                self.clock.wait(settle_s)
+                return True
+            if "limit_reached" in new and self.state() == "open":
+                return False   # closed to the angle limit without touching anything
+        raise HardwareError(f"the gripper board reported neither contact nor a limit within {timeout_s:g} s "
+                            "of grip_close: check the servo supply and the FSR wiring")
+
+    def notify_lift(self) -> None:
+        self.link.grip_lift()
+
+    def release(self, timeout_s: float = 3.0) -> None:
+        self.link.grip_open()
+        t_end = self.clock.now() + timeout_s
+        while self.clock.now() < t_end and self.state() != "open":
+            self.clock.wait(0.02)
+
+    def seal_seen(self, since: int) -> bool:
+        return "vacuum_sealed" in self.kinds(since)
+
+    def trace(self) -> Trace:
+        """The telemetry as a force trace in the format `gripsense slip analyze` reads."""
+        with self._lock:
+            samples = list(self.samples)
+            lifts = [e["t_s"] for e in self.events if e["kind"] == "lifted"]
+        trace = Trace([], [], [])
+        pending = list(lifts)
+        for t, s in samples:
+            phase = phase_name(g.GripState[s.state.upper()]) if s.state.upper() in g.GripState.__members__ else s.state
+            if pending and t >= pending[0]:
+                phase = "lift"
+                pending.pop(0)
+            trace.t_s.append(t)
+            trace.forces_n.append(list(s.forces_n))
+            trace.phase.append(phase)
+        return trace
+
+    def pressures(self) -> list[tuple[float, float]]:
+        with self._lock:
+            return [(t, s.vacuum_pressure_pa) for t, s in self.samples]

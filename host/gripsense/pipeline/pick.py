@@ -1,0 +1,211 @@
+"""One pick, on the bench or in simulation: capture, mask, cloud, decide, plan, execute, place."""
+
+from __future__ import annotations
+
+import time
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+
+from gripsense.config.cell import load_cell
+from gripsense.errors import GripsenseError, InputError
+from gripsense.motion.planner import PlanError
+from gripsense.objects import get_object
+from gripsense.pipeline.perceive import NoObjectFound, Perception, perceive
+from gripsense.pipeline.result import PickResult
+from gripsense.pipeline.rig import HOLDING_STEPS, BenchRig, SimRig
+from gripsense.pipeline.scenario import draw_scenario
+from gripsense.pipeline.stages import Progress, timed
+
+ARM_STATES = ("initial", "waypoint", "grasp", "lift", "place")   # the paper's five states
+
+
+@dataclass
+class PickOptions:
+    """What `gripsense pick` was asked to do."""
+
+    sim: bool = False
+    object: str = "bottle"
+    seed: int = 0
+    firmware: str = "emulator"          # simulation only: "emulator" or "simavr"
+    cell: str | None = None             # cell TOML; None = the packaged example (simulation)
+    run_dir: str | None = None          # write report, traces, plots and log here
+    compensation: bool = True           # False: the ablation, the board never compensates
+    randomise: bool = True              # simulation: randomise mass and friction (scenario.py)
+    detector: str | None = None         # Mask R-CNN checkpoint; None = the depth segmenter
+    grasp_model: str | None = None      # grasp checkpoint or "pca"; None = the shipped PointNet++
+    quiet: bool = False
+
+
+def run_pick(opts: PickOptions) -> PickResult:
+    """Run one pick; hardware faults stop the arm, leave the gripper holding, and end up in the result."""
+    progress = Progress(opts.quiet)
+    if opts.sim:
+        get_object(opts.object)          # a clear error for a bad name before anything starts
+    cell = load_cell(opts.cell)
+    result = PickResult(success=False, object=opts.object if opts.sim else "unknown", seed=opts.seed if opts.sim else None)
+    perception: Perception | None = None
+    rig = None
+    t_start = time.perf_counter()
+    with ExitStack() as stack:
+        try:
+            with timed(result.timings_s, "setup"):
+                if opts.sim:
+                    scenario = draw_scenario(opts.object, opts.seed, (cell.pick_area.x_m, cell.pick_area.y_m),
+                                             randomise_physics=opts.randomise)
+                    rig = SimRig(cell, scenario, stack, firmware=opts.firmware)
+                    result.outcome["scenario"] = scenario.to_dict()
+                else:
+                    rig = BenchRig(cell, stack)
+            perception = _perceive(rig, opts, result, progress)
+            if perception is not None:
+                _execute(rig, cell, perception, opts, result, progress)
+        except GripsenseError as exc:
+            result.failure_reason = str(exc)
+            progress(f"stopped: {exc}")
+            _stop_safely(rig, progress)
+        except KeyboardInterrupt:
+            result.failure_reason = "interrupted by the user"
+            _stop_safely(rig, progress)
+            raise
+        finally:
+            if rig is not None and rig.simulated:
+                result.outcome.update(rig.outcome())
+            result.timings_s["total"] = time.perf_counter() - t_start
+    if opts.run_dir:
+        from gripsense.pipeline.report import write_run
+        result.run_dir = str(write_run(Path(opts.run_dir), result, perception, progress, getattr(rig, "session", None)))
+    return result
+
+
+def _stop_safely(rig, progress) -> None:
+    """On any fault: stop the arm where it is; the gripper keeps whatever it holds."""
+    if rig is None:
+        return
+    try:
+        rig.arm.stop()
+        progress("arm stopped; the gripper keeps its grip")
+    except GripsenseError as exc:
+        progress(f"could not stop the arm: {exc}")
+
+
+def _perceive(rig, opts, result: PickResult, progress) -> Perception | None:
+    from gripsense.camera.mount import camera_pose
+    with timed(result.timings_s, "capture"):
+        progress("initial: capturing the scene")
+        T_base_camera = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
+        camera = rig.camera(T_base_camera)
+        frame = camera.capture()
+    result.states.append({"name": "initial", "t_s": round(rig.clock.now(), 3),
+                          "pose": rig.arm.get_pose().to_dict()})
+    try:
+        p = perceive(frame, T_base_camera, result.timings_s, detector=opts.detector, grasp_model=opts.grasp_model)
+    except NoObjectFound as exc:
+        result.failure_reason = str(exc)
+        progress(str(exc))
+        return None
+    result.vacuum = p.decision.to_dict()
+    result.tool = p.tool
+    result.grasp_pose = p.grasp_info
+    why = (f"flat circle {p.decision.diameter_m * 100:.2f} cm >= {p.decision.threshold_m * 100:.1f} cm"
+           if p.decision.suitable else p.decision.reason)
+    progress(f"decision: {p.tool} ({why}); grasp at "
+             f"({', '.join(f'{v:.3f}' for v in p.grasp.position_m)}) m from {p.grasp_info['source']}")
+    return p
+
+
+def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> None:
+    from gripsense.motion.execute import execute_plan
+    from gripsense.motion.planner import plan_pick
+    from gripsense.pipeline.gripper import GripperSession
+    with timed(result.timings_s, "plan"):
+        try:
+            plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m)
+        except PlanError as exc:
+            result.failure_reason = str(exc)
+            progress(str(exc))
+            return
+    session = GripperSession(rig.link, rig.clock)
+    rig.session = session
+    if not opts.compensation:
+        session.disable_compensation()
+    miss = rig.prepare_grasp(p.tool, p.grasp)
+    if miss:
+        progress(f"simulation: the planned grasp will miss ({miss})")
+    holding = {"on": False}
+    marks = {"seal": 0, "place": None}
+
+    def grasp() -> bool:
+        ok = session.close_until_contact()
+        holding["on"] = ok
+        progress("grasp: contact, holding" if ok else "grasp: closed without contact")
+        return ok
+
+    def release() -> None:
+        rig.before_release()
+        holding["on"] = False
+        session.release()
+
+    def before(step) -> None:
+        if step.name == "lift" and p.tool == "parallel" and holding["on"]:
+            session.notify_lift()
+        if step.motion == "until_seal":
+            marks["seal"] = len(session.events)
+            holding["on"] = True
+        rig.before_step(step, holding["on"] and step.name in HOLDING_STEPS)
+
+    def seal_seen() -> bool:
+        rig.seal_poll()
+        return session.seal_seen(marks["seal"])
+
+    def after(step) -> None:
+        rig.after_step(step)
+        if step.name == "place":
+            if p.tool == "vacuum":
+                rig.before_release()
+            marks["place"] = len(session.events)
+
+    def reached(text: str) -> None:
+        name = text.split(":")[0]
+        if name in ARM_STATES and name != "initial":
+            result.states.append({"name": name, "t_s": round(rig.clock.now(), 3),
+                                  "pose": rig.arm.get_pose().to_dict()})
+        progress(text)
+
+    with timed(result.timings_s, "execute"):
+        report = execute_plan(rig.arm, plan, cell, grasp=grasp, release=release, seal_seen=seal_seen,
+                              progress=reached, before_step=before, after_step=after)
+        rig.clock.sync()
+    session.close()
+    result.events = list(session.events)
+    placed = report.outcome == "placed"
+    carried = result.events[marks["seal"]:marks["place"]] if marks["place"] is not None else []
+    reasons = _failure(report.outcome, result, p.tool, rig.outcome() if rig.simulated else {}, carried)
+    result.success = placed and not reasons
+    if reasons:
+        result.failure_reason = "; ".join(reasons)
+    progress("placed" if result.success else f"failed: {result.failure_reason}")
+
+
+def _failure(outcome: str, result: PickResult, tool: str, truth: dict, carried: list[dict]) -> list[str]:
+    """Why the pick does not count as a success (the paper: placed, not slipped off, not damaged)."""
+    reasons = []
+    if outcome != "placed":
+        reasons.append(outcome)
+    if truth.get("dropped"):
+        reasons.append("the object slipped out of the gripper and fell")
+    if truth.get("crushed"):
+        reasons.append("the object was crushed")
+    if tool == "vacuum" and any(e["kind"] == "vacuum_leak" for e in carried):
+        reasons.append("the vacuum seal leaked while carrying")
+    if tool == "parallel" and outcome == "placed" and truth and not truth.get("lifted", True):
+        reasons.append("the object never left the table")
+    return reasons
+
+
+def check_options(opts: PickOptions) -> None:
+    """Refuse contradictory options before anything moves."""
+    if not opts.sim and opts.firmware != "emulator":
+        raise InputError("--firmware chooses the simulated firmware: use it with --sim")
+    if opts.seed < 0:
+        raise InputError(f"--seed {opts.seed}: use a non-negative integer")
