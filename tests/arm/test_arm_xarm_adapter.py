@@ -170,3 +170,18 @@ def test_approach_that_ends_before_the_first_poll_returns_unsealed():
     arm = XArmLite6.from_cell(LOOPBACK, api=api)
     assert arm.move_linear_until(Pose.from_xarm([280.0, 0.0, 60.0, 180.0, 0.0, 0.0]), 0.01, lambda: False,
                                  poll_s=0.001) is False
+
+
+def test_vacuum_state_follows_the_sdk_convention():
+    class Pump(_ControllerStandIn):
+        state = -1
+
+        def get_vacuum_gripper(self, hardware_version=1):
+            return 0, self.state
+
+    api = Pump([280.0, 0.0, 60.0, 180.0, 0.0, 0.0])
+    arm = XArmLite6.from_cell(LOOPBACK, api=api)
+    assert arm.get_vacuum() is False
+    for state in (0, 1):  # on, with or without an object held
+        api.state = state
+        assert arm.get_vacuum() is True

@@ -24,7 +24,7 @@ def _finite_vector(values, n: int, what: str) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays have no single truth value: compare with distance_to
 class Pose:
     """A frame in another frame: `position_m` (3,) in metres and `rotation` (scipy Rotation).
 

@@ -224,7 +224,8 @@ class XArmLite6(Arm):
         self._check("set_vacuum_gripper", self.api.set_vacuum_gripper(bool(on)))
 
     def get_vacuum(self) -> bool:
-        return bool(self._value("get_vacuum_gripper", self.api.get_vacuum_gripper()))
+        # The SDK's state: -1 pump off, 0 on and nothing held, 1 on and an object held.
+        return self._value("get_vacuum_gripper", self.api.get_vacuum_gripper()) != -1
 
     def stop(self) -> None:
         """set_state(4): the controller stops and clears its motion queue."""
