@@ -48,7 +48,11 @@ class Arm(abc.ABC):
         """Release the connection (motion is stopped first if any)."""
 
     def __enter__(self) -> "Arm":
-        self.connect()
+        try:
+            self.connect()
+        except BaseException:
+            self.close()  # a half-open connection (e.g. a pending controller error) is released too
+            raise
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
