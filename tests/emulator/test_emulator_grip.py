@@ -113,7 +113,8 @@ def test_holdoff_ignores_determinants_for_its_duration():
         slips = [e.t for e in events if e.kind == K.SLIP_DETECTED]
         gaps = [b - a for a, b in zip(slips, slips[1:])]
         assert gaps and min(gaps) >= max(holdoff, 1)
-        assert min(gaps) < holdoff + 2 * 16 + 25        # the next window after hold-off and ramp
+        ramp = 500 // 10                                 # a 5 deg step at 10 cdeg per sample
+        assert min(gaps) < max(holdoff, ramp) + 2 * 16 + 1  # the next window after hold-off and ramp
 
 
 def test_max_compensations_limit():

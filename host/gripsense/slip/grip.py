@@ -20,7 +20,11 @@ GripState, EventKind, Limit, Status = g.GripState, g.EventKind, g.Limit, g.Statu
 SAMPLE_RATE_HZ = 1000          # one sample per ms: every *_ms parameter is a count of samples
 ADC_CHANNELS = 9               # A0-A7 the FSRs, A8 the vacuum pressure sensor
 ADC_FULL_SCALE = 1023          # an FSR reading this is saturated (FaultCode.sensor_saturated)
-COMPENSATION_RAMP_CDEG = 25    # per sample = 25,000 cdeg/s, below the MG995's ~35,000 (facts.md)
+COMPENSATION_RAMP_CDEG = 10    # per sample = 100 deg/s: a 5 deg step spans 2.5 servo frames, so the force limit can act
+SERVO_FRAME_SAMPLES = 20       # the servo takes a new pulse width every 20 ms (50 Hz)
+# On the force limit the ramp steps back by what it added during the last servo frame: the servo
+# has not executed that yet, and the force measured now is that of the angle one frame ago.
+FORCE_LIMIT_BACKOFF_CDEG = SERVO_FRAME_SAMPLES * COMPENSATION_RAMP_CDEG
 OPENING_RAMP_CDEG = 30         # per sample = 30,000 cdeg/s while opening
 SERVO_PULSE_MIN_US, SERVO_PULSE_MAX_US = 500, 2500
 CDEG_PER_US = 9                # 500 us = 0 deg, 2500 us = 180 deg
@@ -117,6 +121,7 @@ class GripCore:
         self._acc = 0                   # closing ramp accumulator, 1/1000 cdeg
         self._target = 0                # compensation ramp target, cdeg
         self._ramp = False
+        self._ramp_start = 0
         self.compensations = 0
         self._lift_ignore = 0
         self._holdoff_until = 0
@@ -331,6 +336,7 @@ class GripCore:
             if self._ramp:
                 if total >= cfg["max_grip_force_mn"]:
                     self._ramp = False
+                    self.angle = max(self._ramp_start, self.angle - FORCE_LIMIT_BACKOFF_CDEG)
                     self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_GRIP_FORCE), total)
                 else:
                     self.angle = min(self.angle + COMPENSATION_RAMP_CDEG, self._target)
@@ -352,6 +358,7 @@ class GripCore:
         if self.angle >= cfg["max_servo_angle_cdeg"]:
             self._emit(EventKind.LIMIT_REACHED, int(Limit.MAX_SERVO_ANGLE), self.angle)
             return
+        self._ramp_start = self.angle
         self._target = min(self.angle + cfg["compensation_step_cdeg"], cfg["max_servo_angle_cdeg"])
         self.compensations += 1
         self._emit(EventKind.COMPENSATION_APPLIED, self.compensations, self._target)
