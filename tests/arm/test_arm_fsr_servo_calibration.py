@@ -139,7 +139,7 @@ def test_scripted_answers_skip_and_quit():
     bench = FsrBench(a=8000.0, b=1.0)
     prompter = ScriptedPrompter(["s", "", "", "", ""])
     # Sensor 0 skipped, sensor 1 calibrated from scripted Enters (bench loads nothing: readings flat).
-    with pytest.raises(InputError, match="not more than"):
+    with pytest.raises(InputError, match="not clearly more than"):
         run_fsr_calibration(bench, prompter, channels=[0, 1], weights_g=[0, 100, 200, 500], divider=DIVIDER)
     with pytest.raises(CalibrationAborted, match="nothing was written"):
         run_fsr_calibration(bench, ScriptedPrompter(["q"]), channels=[0], weights_g=[0, 100, 200], divider=DIVIDER)

@@ -27,6 +27,8 @@ IDENTITY_ADC = tuple(range(0, 1021, 68))
 IDENTITY_SCALE = 64
 IDENTITY_FORCE = tuple(IDENTITY_SCALE * k for k in IDENTITY_ADC)
 DEFAULT_WEIGHTS_G = (0.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
+# A heavier weight must raise the mean reading by at least this much (the ADC noise is ~0.5 count).
+MIN_STEP_COUNTS = 2.0
 
 
 class CountsSource(Protocol):
@@ -119,9 +121,9 @@ def run_fsr_calibration(source: CountsSource, prompter: Prompter, channels: Iter
                 raise InputError(f"FSR calibration: sensor {ch} with {what} never settled (spread {std:.1f} counts); "
                                  "check the wiring and that nothing touches the weight")
             mean = float(np.mean(reading))
-            if counts and mean <= counts[-1]:
-                raise InputError(f"FSR calibration: sensor {ch} reads {mean:.1f} counts with {what}, not more than "
-                                 f"{counts[-1]:.1f} with the lighter weight; is the weight on sensor {ch}?")
+            if counts and mean < counts[-1] + MIN_STEP_COUNTS:
+                raise InputError(f"FSR calibration: sensor {ch} reads {mean:.1f} counts with {what}, not clearly more "
+                                 f"than {counts[-1]:.1f} with the lighter weight; is the weight on sensor {ch}?")
             forces.append(weight_force_n(grams))
             counts.append(mean)
             prompter.say(f"  {what}: {forces[-1]:.3f} N -> ADC {mean:.1f} (spread {std:.1f})")
