@@ -188,3 +188,29 @@ def test_any_grasp_gives_a_safe_plan_or_a_named_refusal(x, y, z, roll, pitch, ya
         assert pose_violation(step.pose, step.pose @ tcp.inverse(), CELL.workspace) is None
         assert kinematics.joints_within_limits(step.joints_rad)
         assert max(kinematics.forward_kinematics(step.joints_rad, tcp).distance_to(step.pose)) < 1e-3
+
+
+def test_symmetry_rescues_a_grasp_the_joint_limits_refuse():
+    from gripsense.motion.planner import plan_pick_exact
+    # Find a yaw whose exact grasp is refused but whose 180-degree twin is planned.
+    cell = _cell(**{"motion.transfer_height_m": 0.2})
+    rescued = None
+    for yaw in range(-180, 180, 15):
+        grasp = Pose.from_rpy_deg([0.30, 0.10, 0.03], [150, 0, yaw])
+        try:
+            plan_pick_exact(grasp, "parallel", cell)
+        except PlanError:
+            try:
+                rescued = (grasp, plan_pick(grasp, "parallel", cell))
+                break
+            except PlanError:
+                continue
+    assert rescued is not None, "no grasp in the sweep needed the symmetric twin"
+    grasp, plan = rescued
+    turned = plan.step("grasp").pose
+    assert np.allclose(turned.position_m, grasp.position_m)
+    assert np.allclose(turned.axis(2), grasp.axis(2), atol=1e-9)          # same approach
+    assert np.allclose(turned.axis(1), -grasp.axis(1), atol=1e-9)         # closing axis reversed
+    assert any("turned 180 deg" in n for n in plan.notes)
+    with pytest.raises(PlanError):
+        plan_pick(grasp, "parallel", cell, use_symmetry=False)

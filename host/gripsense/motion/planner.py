@@ -124,8 +124,35 @@ def _check_joint_move(name: str, q_from: np.ndarray, q_to: np.ndarray, tcp: Pose
 
 
 def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
-              object_base_z_m: float = 0.0, start_joints_rad=None) -> PickPlan:
+              object_base_z_m: float = 0.0, start_joints_rad=None, use_symmetry: bool = True) -> PickPlan:
     """Plan a pick of an object grasped at `grasp` (TCP pose of `tool`, base frame) and its placing.
+
+    With `use_symmetry`, a grasp that cannot be planned is retried turned about its approach
+    axis where the tool does not care: 180° for the parallel jaw (symmetric), 90°, 180° and
+    270° for the round suction cup; the plan's notes say so. The first error is raised if
+    no variant works. The rest of this docstring describes one variant (`plan_pick_exact`).
+    """
+    turns = [0.0] if not use_symmetry else ([0.0, 90.0, 180.0, 270.0] if tool == "vacuum" else [0.0, 180.0])
+    first_error = None
+    for turn in turns:
+        variant = grasp if turn == 0.0 else Pose(grasp.position_m, grasp.rotation * Rotation.from_euler("z", turn, degrees=True))
+        try:
+            plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad)
+        except PlanError as exc:
+            first_error = first_error or exc
+            if exc.pose == "grasp" and ("pick area" in str(exc) or "not downwards" in str(exc)):
+                break  # the same for every turn about the approach axis
+            continue
+        if turn:
+            plan.notes.append(f"the grasp as given could not be planned ({first_error}); "
+                              f"planned turned {turn:.0f} deg about the approach axis, which the {tool} tool allows")
+        return plan
+    raise first_error
+
+
+def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
+                    object_base_z_m: float = 0.0, start_joints_rad=None) -> PickPlan:
+    """Plan a pick of an object grasped exactly at `grasp` (TCP pose of `tool`, base frame).
 
     `grasp`: for the parallel jaw the TCP between the fingertips at the grasp; for the vacuum
     cup the estimated contact point on the surface with the cup's axis (tool z) along the
