@@ -134,3 +134,40 @@ def test_calibration_interpolation_rounds_down():
     mn = tuple(range(0, 48, 3))
     assert adc_to_mn(knots, mn, 5) == 1        # 1.5 -> 1
     assert adc_to_mn(knots, mn, 200) == 45     # above the last knot: clamp
+
+
+def test_decision_at_the_threshold_is_strictly_greater():
+    from gripsense.slip.grip import GripCore
+    base = [540, 360, 180, 90, 510, 330, 168, 72]
+
+    def adc(t):
+        k = min(1.0, max(0, t - 5) / 16)   # one window in which the pattern shifts halfway
+        return [int(base[i] * (1 - 0.3 * k) + base[(i + 1) % 8] * 0.3 * k) for i in range(8)] + [512]
+
+    def first_determinant_and_slip(threshold):
+        core = GripCore()
+        core.config["slip_threshold_micro"] = threshold
+        core.handle("grip_close", {})
+        core.step(adc(0))                      # contact at sample 0 (these counts exceed 0.4 N)
+        for _ in range(16):
+            res = core.step(adc(core.t))
+        assert res.determinant is not None
+        return res.determinant, any(e.kind.name == "SLIP_DETECTED" for e in res.events)
+
+    d, _ = first_determinant_and_slip(1_000_000)
+    assert d > 1000
+    assert first_determinant_and_slip(d) == (d, False)
+    assert first_determinant_and_slip(d - 1) == (d, True)
+
+
+def test_a_dead_sensor_does_not_blind_the_detector():
+    x = [400, 260, 0, 50, 380, 250, 110, 40]          # channel 2 reads nothing
+    det = SlipDetector()
+    det.capture(x, 16)
+    steady = [det.update([v * 3 // 2 for v in x]) for _ in range(64)]
+    assert max(d for d in steady if d is not None) < 500
+    moved = []
+    for k in range(64):
+        s = k / 64
+        moved.append(det.update([0 if i == 2 else int(x[i] * (1 - s) + x[(i + 1) % 8] * s) for i in range(8)]))
+    assert max(d for d in moved if d is not None) > 5000
