@@ -65,7 +65,9 @@ def test_hand_eye_capture_and_solve_commands(capsys, tmp_path):
     d = tmp_path / "he"
     code, out, _ = _run(capsys, "calibrate", "hand-eye", "capture", "--dir", str(d), "--sim", "--count", "10", "--json")
     assert code == 0 and json.loads(out)["captures"] == 10
-    code, out, _ = _run(capsys, "calibrate", "hand-eye", "solve", "--dir", str(d), "--json")
+    code, out, _ = _run(capsys, "calibrate", "hand-eye", "solve", "--dir", str(d), "--json",
+                        "--plot", str(tmp_path / "he.png"))
+    assert (tmp_path / "he.png").stat().st_size > 5_000
     data = json.loads(out)
     T = np.array(data["T_flange_camera"])
     assert np.linalg.norm(T[:3, 3] - DEFAULT_T_FLANGE_CAMERA[:3, 3]) < 1e-3
@@ -87,8 +89,9 @@ def test_fsr_offline_fit_written_to_the_emulated_board(capsys, tmp_path):
     eeprom = tmp_path / "eeprom.json"
     out_file = tmp_path / "fsr.json"
     code, out, _ = _run(capsys, "calibrate", "fsr", "--samples", str(samples), "--port", f"emu://?eeprom={eeprom}",
-                        "--out", str(out_file), "--json")
+                        "--out", str(out_file), "--json", "--plot", str(tmp_path / "fsr.png"))
     data = json.loads(out)
+    assert (tmp_path / "fsr.png").stat().st_size > 5_000
     assert code == 0 and data["written_to_firmware"] and data["sensors"][0]["chosen"] == "linear"
     assert data["sensors"][0]["fits"]["linear"]["params"]["k_n_per_s"] == pytest.approx(k, rel=1e-6)
     # config_save put the table in the emulated EEPROM: a new session reads it back.
@@ -110,7 +113,8 @@ def test_servo_command_with_scripted_answers_applies_the_angles(capsys, tmp_path
     eeprom = tmp_path / "eeprom.json"
     code, out, _ = _run(capsys, "calibrate", "servo", "--port", f"emu://?eeprom={eeprom}&present=0",
                         "--pulses", *map(str, pulses), "--answers", str(answers), "--apply", "--open-gap-mm", "90",
-                        "--out", str(tmp_path / "servo.json"), "--json")
+                        "--out", str(tmp_path / "servo.json"), "--json", "--plot", str(tmp_path / "servo.png"))
+    assert (tmp_path / "servo.png").stat().st_size > 5_000
     data = json.loads(out)
     assert code == 0 and data["applied"] and data["gap_model"]["kind"] == "crank"
     from gripsense.protocol.link import GripperLink
