@@ -48,8 +48,8 @@ extern struct gs_app gs_app;
 
 /* After reset: load EEPROM, report boot. The servo is not commanded until the host asks. */
 void gs_app_init(uint8_t reset_cause, uint8_t board, uint32_t build_options);
-/* One received UART byte. */
-void gs_app_rx_byte(uint8_t byte);
+/* One received UART byte; returns 1 when it completed a frame (which was then handled). */
+uint8_t gs_app_rx_byte(uint8_t byte);
 /* One sample period: adc[0..7] the FSRs, adc[8] the pressure sensor (counts). */
 void gs_app_sample(const uint16_t adc[GS_FSR_CHANNELS + 1]);
 /* Background work between samples (EEPROM writes). */

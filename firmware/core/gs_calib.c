@@ -58,7 +58,7 @@ void gs_calib_prepare(struct gs_calib *c, uint8_t ch)
         uint16_t df = (uint16_t)(t->force_mn[i + 1] - t->force_mn[i]);
         uint16_t span = (uint16_t)(t->adc[i + 1] - t->adc[i]);
         f->whole[i] = df / span;
-        f->frac[i] = (uint16_t)(((uint32_t)(df % span) << 16) / span);
+        f->frac[i] = gs_udiv_q16((uint32_t)(df % span) << 16, span); /* part < span: quotient < 2^16 */
     }
     f->seg = 0;
     f->last_adc = 0xFFFF;

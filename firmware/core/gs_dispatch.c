@@ -216,12 +216,15 @@ static void handle(const struct gs_frame *f, uint8_t known)
     execute(f->id, f->seq, &m);
 }
 
-void gs_app_rx_byte(uint8_t byte)
+uint8_t gs_app_rx_byte(uint8_t byte)
 {
     struct gs_frame f;
     uint8_t r = gs_rx_byte(&gs_app.rx, byte, &f);
-    if (r == GS_RX_FRAME || r == GS_RX_UNKNOWN)
+    if (r == GS_RX_FRAME || r == GS_RX_UNKNOWN) {
         handle(&f, r == GS_RX_FRAME);
+        return 1;
+    }
+    return 0;
 }
 
 void gs_app_poll(void)

@@ -134,6 +134,7 @@ static void slip(struct gs_grip *g, const struct gs_config *c, uint32_t t, uint3
         gs_app_event(GS_EVENT_KIND_LIMIT_REACHED, GS_LIMIT_MAX_SERVO_ANGLE, g->angle);
         return;
     }
+    g->ramp_start = g->angle;
     int32_t target = g->angle + GS_CFG(c, COMPENSATION_STEP_CDEG);
     g->target = target < GS_CFG(c, MAX_SERVO_ANGLE_CDEG) ? target : GS_CFG(c, MAX_SERVO_ANGLE_CDEG);
     g->compensations++;
@@ -161,8 +162,10 @@ static void holding(struct gs_grip *g, const struct gs_config *c, const uint16_t
     if (g->state == GS_GRIP_STATE_COMPENSATING) {
         if (g->ramp) {
             if (total >= (uint32_t)GS_CFG(c, MAX_GRIP_FORCE_MN)) {
-                /* Stopping part-way bounds the overshoot to one sample of jaw travel (the paper cup). */
+                /* Stop part-way and take back what the servo has not executed yet (the paper cup). */
                 g->ramp = 0;
+                int32_t back = g->angle - GS_FORCE_LIMIT_BACKOFF_CDEG;
+                g->angle = back > g->ramp_start ? back : g->ramp_start;
                 gs_app_event(GS_EVENT_KIND_LIMIT_REACHED, GS_LIMIT_MAX_GRIP_FORCE, (int32_t)total);
             } else {
                 int32_t a = g->angle + GS_COMPENSATION_RAMP_CDEG;

@@ -7,7 +7,11 @@
 #include "gs_config.h"
 #include "gs_detector.h"
 
-#define GS_COMPENSATION_RAMP_CDEG 25  /* per sample: 250 deg/s, just below the MG995's no-load speed */
+/* 10 cdeg per sample (100 deg/s): a 5 deg step spans 2.5 servo frames, so the force limit can act. */
+#define GS_COMPENSATION_RAMP_CDEG 10
+/* The servo takes a new pulse every 20 ms, so the force seen now is that of the angle one frame ago:
+   on the force limit the ramp steps back by one frame's worth of ramp (BEHAVIOUR.md section 5). */
+#define GS_FORCE_LIMIT_BACKOFF_CDEG (20 * GS_COMPENSATION_RAMP_CDEG)
 #define GS_OPENING_RAMP_CDEG 30       /* per sample while opening */
 #define GS_ADC_FULL_SCALE 1023
 
@@ -20,6 +24,7 @@ struct gs_grip {
     int32_t angle;            /* commanded angle, cdeg */
     int32_t acc;              /* closing: the angle in 1/1000 cdeg */
     int32_t target;           /* compensation ramp target, cdeg */
+    int32_t ramp_start;       /* the angle when the compensation step began */
     uint32_t holdoff_until;   /* sample index */
     struct gs_detector det;
     uint8_t det_produced;     /* this sample produced a determinant (det_value) */

@@ -87,7 +87,13 @@ static void servo_pin(struct avr_irq_t *irq, uint32_t value, void *param)
 static void busy_pin(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
-    ((struct sim_board *)param)->busy_pin = value ? 1 : 0;
+    struct sim_board *b = param;
+    uint8_t on = value ? 1 : 0;
+    if (on && !b->busy_pin)
+        b->busy_since = b->avr->cycle;
+    else if (!on && b->busy_pin && b->avr->cycle - b->busy_since > b->busy_max)
+        b->busy_max = b->avr->cycle - b->busy_since;
+    b->busy_pin = on;
 }
 
 static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param)

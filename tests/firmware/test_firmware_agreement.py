@@ -114,7 +114,7 @@ def test_c_core_agrees_with_reference(native, spec):
                   pressure_sensor=bool(seed & 1))
     ref = run_reference(trace)
     nat = run_native(native, trace)
-    for key in ref:
+    for key in ("replies", "events", "determinants", "servo", "states", "telemetry", "final"):
         assert nat[key] == ref[key], f"{key} differs for seed {seed}"
 
 

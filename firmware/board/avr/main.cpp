@@ -43,12 +43,10 @@ void setup()
 
 void loop()
 {
+    // A pass is at most one sample and one request, so that a slow request (a calibration table)
+    // cannot hold a sample back long enough for the next one to overrun it.
     uint16_t s[GS_BOARD_CHANNELS];
     int16_t c;
-    while ((c = gs_board_uart_getc()) >= 0) {
-        busy(true);
-        gs_app_rx_byte((uint8_t)c);
-    }
     if (gs_board_adc_take(s)) {
         busy(true);
         gs_app_sample(s);
@@ -58,6 +56,13 @@ void loop()
             gs_app_event(GS_EVENT_KIND_FAULT, GS_FAULT_CODE_ADC_OVERRUN, o);
         }
     }
+    while ((c = gs_board_uart_getc()) >= 0) {
+        busy(true);
+        if (gs_app_rx_byte((uint8_t)c))
+            break;
+    }
+    if (gs_app.saving)
+        busy(true);
     gs_app_poll();
     busy(false);
     wdt_reset();

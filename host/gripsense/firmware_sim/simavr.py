@@ -35,6 +35,7 @@ class SimStats:
     adc_rounds: int
     conversions: int
     tx_bytes: int
+    max_pass_cycles: int
 
     @property
     def cpu_share(self) -> float:
