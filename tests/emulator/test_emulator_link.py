@@ -31,8 +31,9 @@ def request(board, name, fields=None, seq=1, flags=0):
 
 def test_boot_event_and_identify():
     board = EmulatedBoard(BoardOptions(object="ball"))
-    boot = frames(board)
-    assert [(m.name, m["kind"], m.flags) for m in boot] == [("event", g.EventKind.BOOT, 0)]
+    boot, log = frames(board)
+    assert (boot.name, boot["kind"], boot.flags, boot.seq) == ("event", g.EventKind.BOOT, 0, 0)
+    assert log.name == "log" and "ball" in log["text"] and log.seq == 1
     reply = request(board, "identify_request", {"schema_hash": g.SCHEMA_HASH})
     assert reply.name == "identify_response" and reply.flags == g.FrameFlag.REPLY
     assert reply["schema_hash"] == g.SCHEMA_HASH and reply["board"] == g.Board.EMULATOR
@@ -145,3 +146,18 @@ def test_pty_server_with_unmodified_link():
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_realtime_clock_runs_without_stepping():
+    with GripperLink.open("emu://?object=box&time=realtime&speed=20") as link:
+        link.config_set("closing_speed_cdeg_per_s", 12000)
+        link.grip_close()
+        deadline = time.monotonic() + 20
+        kinds = []
+        while time.monotonic() < deadline and g.EventKind.CONTACT not in kinds:
+            msg = link.messages.get(timeout=5)
+            if msg.name == "event":
+                kinds.append(msg["kind"])
+        assert g.EventKind.CONTACT in kinds
+        with pytest.raises(Exception, match="time=stepped"):
+            link.port.advance(0.1)

@@ -95,6 +95,9 @@ class EmulatedBoard:
         self.core = core
         for event in core.take_events():
             self._send_event(event)
+        o = self.options
+        self.log(g.LogLevel.INFO, f"gripsense emulator {'.'.join(map(str, FIRMWARE_VERSION))}: "
+                 f"{o.object if o.present else 'no object'}, seed {o.seed}")
         return core
 
     def reset(self, cause: g.ResetCause = g.ResetCause.EXTERNAL) -> None:
