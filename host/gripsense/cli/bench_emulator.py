@@ -59,6 +59,15 @@ def _run(args) -> int:
             lat_ms = "-" if r["latency_ms_median"] is None else f"{r['latency_ms_median']:.0f}"
             cells.append(f"{r['detection_rate']:.2f}/{r['false_alarm_rate']:.2f}/{lat_ms:>4}")
         print(f"  {w:>6} " + " ".join(f"{c:>16}" for c in cells))
+    print("ignore-after-lift rule (threshold 0.005, N = 16): ignored / detection / false alarm / median latency ms")
+    for r in report.ignore_after_lift:
+        lat_ms = "-" if r["latency_ms_median"] is None else f"{r['latency_ms_median']:.0f}"
+        print(f"  {r['ignore_after_lift']:>2}  {r['detection_rate']:.3f}  {r['false_alarm_rate']:.3f}  {lat_ms:>4}")
+    print("hold-off after compensation (compensated re-runs of slipping lifts): hold-off / mean compensations / "
+          "carried / crushed / mean slide mm")
+    for r in report.holdoff:
+        print(f"  {r['holdoff_ms']:>5} ms  {r['mean_compensations']:.2f}  {r['carried']}/{r['lifts']}  "
+              f"{r['crushed']}  {r['mean_slide_mm']:.1f}")
     if args.plot:
         print(f"plot: {args.plot}")
     return 0

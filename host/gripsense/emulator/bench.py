@@ -45,6 +45,8 @@ class Lift:
     events: list[tuple[int, str]]     # (index into forces_mn, kind) of the firmware run
     compensations: int = 0
     servo_move_delay_ms: list[int] = field(default_factory=list)
+    carried: bool = False             # still between the jaws, lifted, at the end
+    crushed: bool = False
 
     @property
     def label(self) -> str:
@@ -111,8 +113,10 @@ def run_lift(seed: int, compensate: bool = False, config: dict | None = None) ->
             break
         if t > 1500 and t_contact is None:
             break                                  # no contact: not a lift
+    st = world.state()
     return Lift(name, mu, mass, seed, forces, (t_lift - t_contact) if t_lift is not None else -1,
-                world.slide - slide_at_lift, onset, events, core.compensations, servo_delays)
+                world.slide - slide_at_lift, onset, events, core.compensations, servo_delays,
+                carried=bool(st.lifted and not st.dropped and st.object_z_m > 0.04), crushed=st.crushed)
 
 
 def world_width(world: World) -> np.ndarray:
@@ -163,6 +167,8 @@ class Report:
     servo_response_ms: dict
     sweep: list[dict]
     by_object: dict
+    ignore_after_lift: list[dict] = field(default_factory=list)
+    holdoff: list[dict] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -204,7 +210,7 @@ def _stats(values) -> dict:
             "max": float(a.max()), "mean": float(a.mean())}
 
 
-def run(lifts: int = 200, seed: int = 0, progress=None) -> tuple[Report, list[Lift]]:
+def run(lifts: int = 200, seed: int = 0, progress=None, holdoff_lifts: int = 30) -> tuple[Report, list[Lift]]:
     """The whole benchmark; `progress(i, n)` is called after each lift."""
     bare, linked, cpu = measure_speed()
     trials = []
@@ -244,7 +250,38 @@ def run(lifts: int = 200, seed: int = 0, progress=None) -> tuple[Report, list[Li
     row, lat = default
     report = Report(len(trials), labels, bare, linked, cpu, row["detection_rate"], row["false_alarm_rate"],
                     _stats(lat), _stats(servo), sweep, by_object)
+    report.ignore_after_lift = ignore_rule(trials, series)
+    report.holdoff = holdoff_rule(trials, holdoff_lifts)
     return report, trials
+
+
+def ignore_rule(trials: list[Lift], series: list[list[int]]) -> list[dict]:
+    """The paper's ignore-after-lift rule at 0.005 and N = 16: what ignoring 0..6 determinants costs and buys."""
+    out = []
+    for ignore in (0, 1, 2, 3, 4, 6):
+        det = [[i for i, d in window_determinants(r, t.lift_index, 16, ignore) if d > 5000 and i > t.lift_index]
+               for r, t in zip(series, trials)]
+        slipped = [bool(d) for d, t in zip(det, trials) if t.label == "slipped"]
+        held = [bool(d) for d, t in zip(det, trials) if t.label == "held"]
+        lat = [d[0] - t.onset_index for d, t in zip(det, trials) if d and t.label == "slipped" and t.onset_index]
+        out.append({"ignore_after_lift": ignore, "detection_rate": sum(slipped) / max(1, len(slipped)),
+                    "false_alarm_rate": sum(held) / max(1, len(held)),
+                    "latency_ms_median": float(np.median(lat)) if lat else None})
+    return out
+
+
+def holdoff_rule(trials: list[Lift], n: int) -> list[dict]:
+    """Compensated re-runs of the first n slipping lifts with hold-offs 0, 200 and 1500 ms."""
+    chosen = [t for t in trials if t.label == "slipped"][:n]
+    out = []
+    for holdoff in (0, 200, 1500):
+        runs = [run_lift(t.seed, compensate=True, config={"holdoff_after_compensation_ms": holdoff,
+                                                           "max_compensations": 50}) for t in chosen]
+        out.append({"holdoff_ms": holdoff, "lifts": len(runs),
+                    "mean_compensations": float(np.mean([r.compensations for r in runs])) if runs else 0.0,
+                    "carried": sum(r.carried for r in runs), "crushed": sum(r.crushed for r in runs),
+                    "mean_slide_mm": float(np.mean([r.slide_after_lift_m for r in runs]) * 1000) if runs else 0.0})
+    return out
 
 
 def plot(report: Report, out) -> None:
