@@ -37,8 +37,10 @@ class PickOptions:
     quiet: bool = False
 
 
-def run_pick(opts: PickOptions) -> PickResult:
-    """Run one pick; hardware faults stop the arm, leave the gripper holding, and end up in the result."""
+def run_pick(opts: PickOptions, on_rig=None) -> PickResult:
+    """Run one pick; hardware faults stop the arm, leave the gripper holding, and end up in the result.
+
+    `on_rig(rig)` is called once the hardware is up (tests use it to inject real faults)."""
     progress = Progress(opts.quiet)
     if opts.sim:
         get_object(opts.object)          # a clear error for a bad name before anything starts
@@ -57,6 +59,8 @@ def run_pick(opts: PickOptions) -> PickResult:
                     result.outcome["scenario"] = scenario.to_dict()
                 else:
                     rig = BenchRig(cell, stack)
+            if on_rig is not None:
+                on_rig(rig)
             perception = _perceive(rig, opts, result, progress)
             if perception is not None:
                 _execute(rig, cell, perception, opts, result, progress)
