@@ -69,6 +69,9 @@ static void servo_pin(struct avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq;
     struct sim_board *b = param;
+    /* Timer1 toggles the pin's state even while DDRB5 is an input; a real servo sees nothing then. */
+    if (value && !(b->avr->data[0x24] & (1 << 5)))
+        return;
     if (value && !b->servo_high) {
         b->servo_high = 1;
         b->servo_rise_cycle = b->avr->cycle;

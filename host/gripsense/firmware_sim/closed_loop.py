@@ -1,0 +1,99 @@
+"""The real AVR image in simavr wired to the emulator's physics: the pulse measured on D11 moves the jaw.
+
+Each simulated millisecond: the world advances with the latest servo pulse measured on the pin, the
+sensor chain turns its forces into ADC counts, those become the simulated ADC inputs, and the
+firmware runs 1 ms. Requests go in through the simulated UART. Nothing of the firmware is replaced.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from gripsense.emulator.physics import World
+from gripsense.emulator.sensors import SensorChain
+from gripsense.firmware_sim.simavr import SimBoard, SimStats
+from gripsense.protocol import generated as g
+
+
+@dataclass
+class PickRun:
+    """What one closed-loop pick produced (times in ms of simulated time since the run started)."""
+
+    events: list[tuple[int, str, int, int]] = field(default_factory=list)   # (firmware t, kind, detail, value)
+    event_ms: dict[str, int] = field(default_factory=dict)                   # first occurrence, run time
+    slide_onsets_ms: list[int] = field(default_factory=list)                 # world: sticking -> sliding
+    pulses: list[tuple[int, float]] = field(default_factory=list)            # (rise, run time ms; width us)
+    lifted: bool = False
+    dropped: bool = False
+    crushed: bool = False
+    peak_normal_n: float = 0.0
+    stats: SimStats | None = None          # over the holding part (from lift to the end)
+    telemetry_samples: int = 0             # firmware samples covered by the holding window
+    window_ms: int = 0
+
+    def kinds(self) -> list[str]:
+        return [k for _, k, _, _ in self.events]
+
+
+def run_pick(obj: str = "bottle", *, mu: float | None = 0.3, mass_kg: float | None = 0.35, seed: int = 11,
+             config: dict[str, int] | None = None, lift_after_contact_ms: int = 300, total_ms: int = 3500,
+             eeprom_path=None) -> PickRun:
+    """Close until contact, lift `lift_after_contact_ms` later, hold until `total_ms`, as the emulator's scenarios do."""
+    world = World(obj, mu=mu, mass_kg=mass_kg, seed=seed)
+    sensors = SensorChain(seed=seed + 1)
+    run = PickRun()
+    with SimBoard(eeprom_path=eeprom_path) as sim:
+        def step_ms() -> None:
+            pulse = sim.last_pulse_us
+            was_sticking = world.sticking
+            forces = world.step(pulse, 0.001)
+            sim.set_adc(sensors.sample(forces, world.vacuum_pa, 0.001))
+            n = len(sim.pulses)
+            for m in sim.run_us(1000):
+                if m.name == "event":
+                    kind = g.EventKind(m["kind"]).name.lower()
+                    run.events.append((m["time_ms"], kind, m["detail"], m["value"]))
+                    run.event_ms.setdefault(kind, now[0])
+            for p in sim.pulses[n:]:
+                run.pulses.append((now[0], p.width_us))
+            if was_sticking and not world.sticking:
+                run.slide_onsets_ms.append(now[0])
+            now[0] += 1
+
+        now = [0]
+        sim.set_adc(sensors.sample(world.step(None, 0.001), world.vacuum_pa, 0.001))
+        sim.run_ms(5)
+        if sim.request("identify_request", schema_hash=g.SCHEMA_HASH).name != "identify_response":
+            raise RuntimeError("the simulated board did not identify")
+        for name, value in (config or {}).items():
+            reply = sim.request("config_set", param=g.CONFIG_PARAMS[name].id, value=value)
+            if reply.name != "ack":
+                raise RuntimeError(f"config_set {name}={value} refused: {reply.fields}")
+        sim.write(_frame(sim, "grip_close"))
+        lift_at = None
+        stats0 = None
+        while now[0] < total_ms:
+            step_ms()
+            if lift_at is None and "contact" in run.event_ms:
+                lift_at = run.event_ms["contact"] + lift_after_contact_ms
+            if lift_at is not None and now[0] == lift_at:
+                sim.write(_frame(sim, "grip_lift"))
+                world.start_lift()
+                stats0 = sim.stats()
+                t0 = now[0]
+        if stats0 is not None:
+            s1 = sim.stats()
+            run.stats = SimStats(*(b - a for a, b in zip(vars(stats0).values(), vars(s1).values())))
+            run.stats.max_pass_cycles = s1.max_pass_cycles
+            run.window_ms = now[0] - t0
+        tel = [m for m in sim.messages if m.name == "telemetry"]
+        if len(tel) >= 2:
+            run.telemetry_samples = tel[-1]["time_ms"] - tel[0]["time_ms"]
+    st = world.state()
+    run.lifted, run.dropped, run.crushed, run.peak_normal_n = st.lifted, st.dropped, st.crushed, st.peak_normal_force_n
+    return run
+
+
+def _frame(sim: SimBoard, name: str, **fields) -> bytes:
+    from gripsense.protocol.framing import encode_frame
+    return encode_frame(name, fields, sim.next_seq())
