@@ -218,3 +218,16 @@ def test_host_lost_once_per_silence():
 @pytest.mark.parametrize("adc,pa", [(102, -100000), (512, -50000), (922, 0)])
 def test_pressure_conversion(adc, pa):
     assert abs(pressure_pa(adc)[0] - pa) <= 250
+
+
+def test_a_shorted_sensor_never_stops_a_release():
+    core = gripping_core()
+    shorted = [1023] + BASE[1:] + [512]
+    core.step(shorted)
+    assert core.state == g.GripState.FAULT
+    assert core.handle("grip_open", {}).name == "ack"
+    for _ in range(500):
+        core.step(shorted)
+    assert core.state == g.GripState.OPEN and core.angle == core.config["open_angle_cdeg"]
+    assert core.handle("grip_close", {}).name == "ack"
+    assert [e.kind for e in core.step(shorted).events] == [K.FAULT]

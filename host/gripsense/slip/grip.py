@@ -255,7 +255,8 @@ class GripCore:
         self.forces = forces
         determinant = None
 
-        if self.state != GripState.FAULT:
+        if self.state in (GripState.CLOSING, GripState.HOLDING, GripState.COMPENSATING):
+            # not while open or opening: a shorted sensor must never stop a release
             for ch in range(g.FSR_CHANNELS):
                 if adc[ch] >= ADC_FULL_SCALE:
                     self._emit(EventKind.FAULT, int(g.FaultCode.SENSOR_SATURATED), ch)
