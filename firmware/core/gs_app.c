@@ -129,11 +129,8 @@ void gs_app_sample(const uint16_t adc[GS_FSR_CHANNELS + 1])
 {
     /* BEHAVIOUR.md section 9: convert, state machine, vacuum, host watchdog, telemetry, servo; t += 1. */
     uint16_t force[GS_FSR_CHANNELS];
-    uint32_t t = gs_app.now_ms, total = 0;
-    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++) {
-        force[ch] = gs_calib_force_fast(&gs_app.cal, ch, adc[ch]);
-        total += force[ch];
-    }
+    uint32_t t = gs_app.now_ms;
+    uint32_t total = gs_calib_convert(&gs_app.cal, adc, force);
     gs_grip_sample(&gs_app.grip, &gs_app.cfg, adc, force, total, t);
     vacuum(adc[GS_FSR_CHANNELS]);
     host_watchdog(t);

@@ -64,10 +64,9 @@ void gs_calib_prepare(struct gs_calib *c, uint8_t ch)
     f->last_adc = 0xFFFF;
 }
 
-uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)
+static inline uint16_t convert(const struct gs_calib_table *t, struct gs_calib_fast *fast, uint16_t adc)
 {
-    const uint16_t *k = c->ch[ch].adc, *f = c->ch[ch].force_mn;
-    struct gs_calib_fast *fast = &c->fast[ch];
+    const uint16_t *k = t->adc, *f = t->force_mn;
     if (adc == fast->last_adc)
         return fast->last_force;
     fast->last_adc = adc;
@@ -82,9 +81,9 @@ uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)
             i++;
         fast->seg = i;
     }
-    /* floor(df * x / span) = whole * x + floor(part * x / span), as df * x = (whole * span + part) * x;
-       whole * x <= df fits 16 bits. With frac = floor(part 2^16 / span), q = (x frac) >> 16 is the exact
-       quotient or one less (x < 2^10 keeps the error below 1): one comparison decides. */
+    /* floor(df x / span) = whole x + floor(part x / span), as df x = (whole span + part) x; whole x <= df
+       fits 16 bits. With frac = floor(part 2^16 / span), (x frac) >> 16 is the exact quotient or one less
+       (x < 2^10 keeps the error below 1): one comparison decides. */
     uint16_t k0 = k[i], f0 = f[i];
     uint16_t x = (uint16_t)(adc - k0);
     uint16_t span = (uint16_t)(k[i + 1] - k0);
@@ -94,4 +93,22 @@ uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)
     if ((uint32_t)(q + 1) * span <= (uint32_t)part * x)
         q++;
     return fast->last_force = (uint16_t)(f0 + whole * x + q);
+}
+
+uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)
+{
+    return convert(&c->ch[ch], &c->fast[ch], adc);
+}
+
+uint32_t gs_calib_convert(struct gs_calib *c, const uint16_t adc[GS_FSR_CHANNELS], uint16_t force_mn[GS_FSR_CHANNELS])
+{
+    uint32_t total = 0;
+    const struct gs_calib_table *t = c->ch;
+    struct gs_calib_fast *fast = c->fast;
+    for (uint8_t ch = 0; ch < GS_FSR_CHANNELS; ch++, t++, fast++) {
+        uint16_t f = convert(t, fast, adc[ch]);
+        force_mn[ch] = f;
+        total += f;
+    }
+    return total;
 }

@@ -35,5 +35,7 @@ uint16_t gs_calib_force(const struct gs_calib_table *t, uint16_t adc);
 void gs_calib_prepare(struct gs_calib *c, uint8_t ch);
 /* The same value as gs_calib_force(&c->ch[ch], adc), faster. */
 uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc);
+/* All eight channels at once; returns the summed force S. */
+uint32_t gs_calib_convert(struct gs_calib *c, const uint16_t adc[GS_FSR_CHANNELS], uint16_t force_mn[GS_FSR_CHANNELS]);
 
 #endif

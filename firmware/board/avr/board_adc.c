@@ -70,8 +70,9 @@ uint8_t gs_board_adc_take(uint16_t out[GS_BOARD_CHANNELS])
     cli();
     got = ready;
     if (got) {
+        const volatile uint16_t *src = bufs[filling ^ 1];
         for (uint8_t i = 0; i < GS_BOARD_CHANNELS; i++)
-            out[i] = bufs[filling ^ 1][i];
+            out[i] = src[i];
         ready = 0;
     }
     sei();

@@ -14,7 +14,7 @@ void gs_board_servo_init(void)
     TCCR1B = (uint8_t)((1 << WGM13) | (1 << WGM12) | (1 << CS11));
     ICR1 = 39999;
     OCR1A = 0;
-    OCR1B = 6000;   /* 3 ms into the period: every pulse (<= 2.5 ms) is over */
+    OCR1B = 5100;   /* 2.55 ms into the period: every pulse (<= 2.5 ms) is over */
     TIMSK1 = (uint8_t)(1 << OCIE1B);
 }
 
@@ -40,6 +40,11 @@ void gs_hal_servo_pulse_us(uint16_t pulse_us)
     uint16_t v = (uint16_t)(2 * pulse_us - 1);
     uint8_t sreg = SREG;
     cli();
-    next_ocr = v;
+    if ((DDRB & (1 << DDB5)) && TCNT1 > 5100) {
+        OCR1A = v;          /* this period's pulse is over: the next one takes the new width */
+        next_ocr = 0;
+    } else {
+        next_ocr = v;       /* a pulse may be running: the compare-B interrupt applies it after its end */
+    }
     SREG = sreg;
 }

@@ -28,8 +28,11 @@ class PickRun:
     crushed: bool = False
     peak_normal_n: float = 0.0
     stats: SimStats | None = None          # over the holding part (from lift to the end)
-    telemetry_samples: int = 0             # firmware samples covered by the holding window
+    event_times: list[tuple[int, str]] = field(default_factory=list)       # (run time ms, kind)
+    telemetry: list[tuple[int, int]] = field(default_factory=list)         # (run time ms, firmware time_ms)
+    samples_processed_hz: float = 0.0      # the firmware clock's rate over the window (no sample dropped: 1000)
     window_ms: int = 0
+    jerk_ms: int | None = None
 
     def kinds(self) -> list[str]:
         return [k for _, k, _, _ in self.events]
@@ -37,8 +40,13 @@ class PickRun:
 
 def run_pick(obj: str = "bottle", *, mu: float | None = 0.3, mass_kg: float | None = 0.35, seed: int = 11,
              config: dict[str, int] | None = None, lift_after_contact_ms: int = 300, total_ms: int = 3500,
+             jerk_after_lift_ms: int | None = None, jerk_accel_m_s2: float = 12.0,
              eeprom_path=None) -> PickRun:
-    """Close until contact, lift `lift_after_contact_ms` later, hold until `total_ms`, as the emulator's scenarios do."""
+    """Close until contact, lift `lift_after_contact_ms` later, hold until `total_ms`, as the emulator's scenarios do.
+
+    With `jerk_after_lift_ms`, the arm then moves up another 5 cm at `jerk_accel_m_s2`: a slip that starts
+    while the detector is armed (outside the ignore-after-lift and hold-off windows), for the latency bench.
+    """
     world = World(obj, mu=mu, mass_kg=mass_kg, seed=seed)
     sensors = SensorChain(seed=seed + 1)
     run = PickRun()
@@ -54,6 +62,9 @@ def run_pick(obj: str = "bottle", *, mu: float | None = 0.3, mass_kg: float | No
                     kind = g.EventKind(m["kind"]).name.lower()
                     run.events.append((m["time_ms"], kind, m["detail"], m["value"]))
                     run.event_ms.setdefault(kind, now[0])
+                    run.event_times.append((now[0], kind))
+                elif m.name == "telemetry":
+                    run.telemetry.append((now[0], m["time_ms"]))
             for p in sim.pulses[n:]:
                 run.pulses.append((now[0], p.width_us))
             if was_sticking and not world.sticking:
@@ -81,14 +92,17 @@ def run_pick(obj: str = "bottle", *, mu: float | None = 0.3, mass_kg: float | No
                 world.start_lift()
                 stats0 = sim.stats()
                 t0 = now[0]
+            if jerk_after_lift_ms is not None and lift_at is not None and now[0] == lift_at + jerk_after_lift_ms:
+                world.move_gripper(0.05, speed_m_s=0.3, accel_m_s2=jerk_accel_m_s2)
+                run.jerk_ms = now[0]
         if stats0 is not None:
             s1 = sim.stats()
             run.stats = SimStats(*(b - a for a, b in zip(vars(stats0).values(), vars(s1).values())))
             run.stats.max_pass_cycles = s1.max_pass_cycles
             run.window_ms = now[0] - t0
-        tel = [m for m in sim.messages if m.name == "telemetry"]
+        tel = [x for x in run.telemetry if x[0] >= t0] if stats0 is not None else []
         if len(tel) >= 2:
-            run.telemetry_samples = tel[-1]["time_ms"] - tel[0]["time_ms"]
+            run.samples_processed_hz = (tel[-1][1] - tel[0][1]) / ((tel[-1][0] - tel[0][0]) / 1000.0)
     st = world.state()
     run.lifted, run.dropped, run.crushed, run.peak_normal_n = st.lifted, st.dropped, st.crushed, st.peak_normal_force_n
     return run

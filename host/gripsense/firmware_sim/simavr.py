@@ -67,6 +67,7 @@ class SimBoard:
                                      text=True, bufsize=1)
         self.decoder = FrameDecoder()
         self.messages: list[Message] = []     # everything received, in order
+        self.raw_tx = bytearray()             # the bytes on the TX line, for a serial-port view of the board
         self.pulses: list[Pulse] = []
         self.time_us = 0
         self._seq = 0
@@ -115,7 +116,9 @@ class SimBoard:
         new: list[Message] = []
         for line in self._cmd(f"run {int(us)}"):
             if line.startswith("tx "):
-                for item in self.decoder.feed(bytes.fromhex(line[3:])):
+                data = bytes.fromhex(line[3:])
+                self.raw_tx += data
+                for item in self.decoder.feed(data):
                     if isinstance(item, DecodedFrame):
                         new.append(item.message)
             elif line.startswith("pulse "):
