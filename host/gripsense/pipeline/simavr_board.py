@@ -1,0 +1,113 @@
+"""`gripsense pick --sim --firmware simavr`: the real AVR image in simavr as the pick's gripper board.
+
+SimavrPort looks like a pyserial port, so the unmodified GripperLink talks to the firmware through
+the simulated USART. Its far end steps in lock-step, 1 ms at a time: the emulator's physics with
+the servo pulse measured on the pin, the FSR chain's ADC counts into the simulated ADC, then 1 ms
+of the AVR. A request runs the simulation until its reply is out (a few ms of board time, which the
+next advance() then owes less).
+"""
+
+from __future__ import annotations
+
+import threading
+from contextlib import ExitStack
+
+from gripsense.emulator.physics import World
+from gripsense.emulator.sensors import SensorChain
+from gripsense.errors import HardwareError
+from gripsense.protocol.framing import DecodedFrame, FrameDecoder
+
+REPLY_LIMIT_MS = 100
+
+
+class SimavrPort:
+    """A serial port whose other end is firmware/build/gripsense.elf running in simavr."""
+
+    def __init__(self, world: World, seed: int, timeout: float = 0.02):
+        from gripsense.firmware_sim.simavr import SimBoard
+        self.name = "simavr://gripsense.elf"
+        self.timeout = timeout
+        self.world = world
+        self.sensors = SensorChain(seed=seed + 1)
+        self.sim = SimBoard()
+        self.t_ms = 0
+        self._target_ms = 0
+        self._out = bytearray()
+        self._lock = threading.Lock()
+        self._data = threading.Condition(self._lock)
+        self._rx = FrameDecoder()        # what the host sends, to know which replies to wait for
+        self._tx = FrameDecoder()        # what the firmware sends
+        self._replied: set[int] = set()
+        self.is_open = True
+        self._step_ms(5)                 # boot
+
+    def _step_ms(self, n: int = 1) -> None:
+        for _ in range(n):
+            forces = self.world.step(self.sim.last_pulse_us, 0.001)
+            self.sim.set_adc(self.sensors.sample(forces, self.world.vacuum_pa, 0.001))
+            self.sim.run_us(1000)
+            self.t_ms += 1
+            if self.sim.raw_tx:
+                data = bytes(self.sim.raw_tx)
+                self.sim.raw_tx.clear()
+                for item in self._tx.feed(data):
+                    if isinstance(item, DecodedFrame) and item.message.is_reply:
+                        self._replied.add(item.message.seq)
+                with self._data:
+                    self._out += data
+                    self._data.notify_all()
+
+    # -- the pyserial surface GripperLink uses ---------------------------------------------------
+    def write(self, data: bytes) -> int:
+        if not self.is_open:
+            raise HardwareError("the simulated board's port is closed")
+        seqs = [i.message.seq for i in self._rx.feed(bytes(data))
+                if isinstance(i, DecodedFrame) and i.message.spec.is_request]
+        self.sim.write(bytes(data))
+        for seq in seqs:
+            self._replied.discard(seq)
+            for _ in range(REPLY_LIMIT_MS):
+                self._step_ms()
+                if seq in self._replied:
+                    break
+        return len(data)
+
+    def read(self, size: int = 1) -> bytes:
+        with self._data:
+            if not self._out and self.is_open:
+                self._data.wait(self.timeout)
+            out = bytes(self._out[:size])
+            del self._out[:size]
+            return out
+
+    @property
+    def in_waiting(self) -> int:
+        return len(self._out)
+
+    def close(self) -> None:
+        if self.is_open:
+            self.is_open = False
+            with self._data:
+                self._data.notify_all()
+            self.sim.close()
+
+    # -- the board surface the simulated pick uses -----------------------------------------------
+    def advance(self, seconds: float) -> None:
+        self._target_ms += round(seconds * 1000)
+        if self._target_ms > self.t_ms:
+            self._step_ms(self._target_ms - self.t_ms)
+
+    def set_world(self, world: World) -> None:
+        self.world = world
+
+
+def open_simavr_board(scenario, stack: ExitStack):
+    """(board, link) with the AVR image behind the link; builds the image first if needed."""
+    from gripsense.protocol.link import GripperLink
+    world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
+    port = SimavrPort(world, scenario.seed)
+    stack.callback(port.close)
+    link = GripperLink(port, name=port.name, timeout_s=2.0)
+    stack.callback(link.close)
+    link.handshake(timeout_s=10.0)
+    return port, link
