@@ -37,12 +37,15 @@ def _add_training(p: argparse.ArgumentParser, epochs: int = 500) -> None:
     p.add_argument("--device", default="auto", help="auto, cpu, cuda, cuda:1 ...")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast (AMX CPUs, recent GPUs)")
     p.add_argument("--threads", type=int, default=None, help="CPU threads for PyTorch")
+    p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
+                   help="stop after the epoch that passes this many seconds (for CPU runs)")
 
 
 def _train_config(args, **overrides):
     from gripsense.grasp.train import TrainConfig
     fields = dict(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, weight_decay=args.weight_decay,
-                  width=args.width, seed=args.seed, eval_every=args.eval_every, device=args.device, bf16=args.bf16)
+                  width=args.width, seed=args.seed, eval_every=args.eval_every, device=args.device, bf16=args.bf16,
+                  time_budget_s=args.time_budget)
     fields.update(overrides)
     return TrainConfig(**fields)
 

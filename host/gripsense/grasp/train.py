@@ -46,6 +46,7 @@ class TrainConfig:
     eval_every: int = 10
     device: str = "auto"
     bf16: bool = False
+    time_budget_s: float | None = None   # stop after the epoch that passes this (CPU runs)
 
     def validate(self) -> None:
         if self.architecture not in ARCHITECTURES:
@@ -74,6 +75,7 @@ class TrainResult:
     seconds: float = 0.0
     steps: int = 0
     device: str = ""
+    stopped_early: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -207,6 +209,12 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
             test = f", test {test_deg:.2f}°" if test_deg is not None else ""
             progress(f"epoch {epoch}/{config.epochs}: loss {entry['train_loss']:.4f}{test} "
                      f"({elapsed:.0f} s, about {eta:.0f} s left)")
+        if config.time_budget_s is not None and elapsed >= config.time_budget_s and epoch < config.epochs:
+            if rank == 0 and test_points is not None and test_deg is None:
+                entry["test_deg"] = test_error_deg(network, test_points, test_targets, config.head)
+            result.stopped_early = True
+            progress(f"time budget of {config.time_budget_s:.0f} s spent: stopping after epoch {epoch}")
+            break
     result.seconds = time.perf_counter() - started
     network.eval()
     if rank == 0:
@@ -216,7 +224,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
         if out_dir is not None:
             out = Path(out_dir)
             record = {"train": config.to_dict(), "errors": result.errors, "seconds": result.seconds,
-                      "steps": result.steps, "device": str(device), "world_size": world,
+                      "steps": result.steps, "epochs_done": len(result.history), "stopped_early": result.stopped_early, "device": str(device), "world_size": world,
                       "train_samples": len(train_set), "dataset_meta": train_set.meta}
             result.checkpoint = str(save_checkpoint(out / "model.pt", network, model_config, record))
             (out / "history.json").write_text(json.dumps(result.to_dict(), indent=1))

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The paper's full Table I on one CUDA GPU: eight models (and two beyond the paper), 500 epochs.
+#
+#   tools/table1-gpu.sh [OUT_DIR]          (default: $OUT or ./table1-gpu)
+#
+# Needs: a CUDA build of torch and gripsense installed (pip install -e .); PYTHON picks the
+# interpreter (default .venv/bin/python, else python3). Expected wall time on one H100: about
+# 5-10 minutes (ten runs share the GPU as parallel processes; 60 synthetic captures, 720 train
+# and 180 test samples after the paper's ±35° augmentation). Writes table1.txt, table1.json,
+# loss_curves.png (Fig. 7/8) and one checkpoint per run.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT_DIR="${1:-${OUT:-table1-gpu}}"
+PY="${PYTHON:-}"
+if [[ -z "$PY" ]]; then
+  if [[ -x .venv/bin/python ]]; then PY=.venv/bin/python; else PY=python3; fi
+fi
+JOBS="${JOBS:-10}"
+EPOCHS="${EPOCHS:-500}"
+CAPTURES="${CAPTURES:-60}"
+mkdir -p "$OUT_DIR"
+gripsense() { "$PY" -c 'import sys; from gripsense.cli import main; sys.exit(main(sys.argv[1:]))' "$@"; }
+"$PY" - <<'PY'
+import torch, sys
+if not torch.cuda.is_available():
+    sys.exit("table1-gpu: no CUDA device visible to torch; run it on a GPU machine (or use `gripsense grasp table1 --device cpu` with a reduced setting)")
+print(f"torch {torch.__version__}, {torch.cuda.get_device_name(0)}", flush=True)
+PY
+start=$(date +%s)
+gripsense dataset synth-grasp --out "$OUT_DIR/synth${CAPTURES}.npz" --captures "$CAPTURES" --seed 1
+gripsense grasp table1 --dataset "$OUT_DIR/synth${CAPTURES}.npz" --out "$OUT_DIR" \
+    --epochs "$EPOCHS" --jobs "$JOBS" --extras --device cuda --eval-every 25 2>&1 | tee "$OUT_DIR/table1.log"
+echo "table1-gpu: $(( $(date +%s) - start )) s in all; results in $OUT_DIR/table1.txt"
