@@ -116,3 +116,6 @@ def test_synthetic_dataset_is_reproducible_and_readable(tmp_path):
     img, target = data.load(1)
     assert img.shape == (480, 640, 3) and len(target["labels"]) >= 1
     assert (a / "depth" / "000000.png").is_file()
+    from gripsense.perception.train_detector import evaluate_depth_segmenter
+    result = evaluate_depth_segmenter(a)
+    assert result["images"] == 2 and result["target_mask_iou"] > 0.85

@@ -123,14 +123,19 @@ def _setup_eval(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint", help="checkpoint (default $GRIPSENSE_DETECTOR)")
     p.add_argument("--score", type=float, default=0.5)
     p.add_argument("--limit", type=int, help="evaluate only the first N images")
+    p.add_argument("--depth-segmenter", action="store_true",
+                   help="evaluate the training-free depth segmenter on the target objects instead")
 
 
 def _run_eval(args) -> int:
     from gripsense.errors import ConfigError
     from gripsense.perception.detector import load_detector
     from gripsense.perception.segment import configured_checkpoint
-    from gripsense.perception.train_detector import evaluate
+    from gripsense.perception.train_detector import evaluate, evaluate_depth_segmenter
 
+    if args.depth_segmenter:
+        print(json.dumps(evaluate_depth_segmenter(args.dataset, args.limit)))
+        return 0
     ckpt = configured_checkpoint(args.checkpoint)
     if ckpt is None:
         raise ConfigError("no detector checkpoint: pass --checkpoint FILE or set GRIPSENSE_DETECTOR")

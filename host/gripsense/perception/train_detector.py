@@ -168,12 +168,13 @@ def evaluate(detector: Detector, dataset: str | Path, score_threshold: float = 0
              progress: Callable[[int, int], None] | None = None) -> dict:
     """Mask IoU on held-out images: for every ground-truth instance, the best IoU of a detection of its class.
 
-    Missed instances count 0. Also: recall at IoU 0.5, and the mean IoU of the target
-    object alone (the one the camera looked at), comparable with the depth segmenter.
+    Missed instances count 0. Also: recall at IoU 0.5, the IoU ignoring the class (how well
+    the object is cut out, whatever it was called), and the mean IoU of the target object
+    alone (the one the camera looked at), comparable with the depth segmenter.
     """
     data = CocoInstances(dataset)
     n = len(data) if limit is None else min(limit, len(data))
-    ious, target_ious = [], []
+    ious, any_ious, target_ious = [], [], []
     seconds = 0.0
     for i in range(n):
         image, target = data.load(i)
@@ -185,6 +186,7 @@ def evaluate(detector: Detector, dataset: str | Path, score_threshold: float = 0
             name = data.classes[int(label) - 1]
             best = max((mask_iou(d.mask, gt) for d in dets if d.label == name), default=0.0)
             ious.append(best)
+            any_ious.append(max((mask_iou(d.mask, gt) for d in dets), default=0.0))
             if ann.get("target"):
                 target_ious.append(best)
         if progress:
@@ -192,5 +194,44 @@ def evaluate(detector: Detector, dataset: str | Path, score_threshold: float = 0
     ious_arr = np.asarray(ious)
     return {"images": n, "instances": len(ious), "mask_iou": float(ious_arr.mean()) if len(ious) else 0.0,
             "recall_at_0.5": float((ious_arr >= 0.5).mean()) if len(ious) else 0.0,
+            "mask_iou_any_class": float(np.mean(any_ious)) if any_ious else 0.0,
             "target_mask_iou": float(np.mean(target_ious)) if target_ious else None,
+            "seconds_per_image": seconds / max(1, n)}
+
+
+def evaluate_depth_segmenter(dataset: str | Path, limit: int | None = None) -> dict:
+    """Mask IoU of the training-free depth segmenter on the target object of each held-out image.
+
+    Needs the dataset's depth PNGs (depth/NNNNNN.png, millimetres) and intrinsics.json, as
+    written by `gripsense dataset synth-detection`.
+    """
+    import json
+
+    import cv2
+
+    from gripsense.camera.frame import Frame, Intrinsics
+    from gripsense.perception.depth_segment import depth_segment
+
+    data = CocoInstances(dataset)
+    intr_file = data.root / "intrinsics.json"
+    if not intr_file.is_file():
+        raise InputError(f"{intr_file} is missing: the depth segmenter needs the dataset's camera intrinsics")
+    intr = Intrinsics.from_dict(json.loads(intr_file.read_text()))
+    n = len(data) if limit is None else min(limit, len(data))
+    ious, seconds = [], 0.0
+    for i in range(n):
+        image, target = data.load(i)
+        stem = Path(data.images[i]["file_name"]).stem
+        depth = cv2.imread(str(data.root / "depth" / f"{stem}.png"), cv2.IMREAD_UNCHANGED)
+        if depth is None:
+            raise InputError(f"depth image depth/{stem}.png is missing: render the dataset with depth")
+        frame = Frame(image, depth.astype(np.float32) / 1000.0, intr)
+        t0 = time.perf_counter()
+        mask = depth_segment(frame)
+        seconds += time.perf_counter() - t0
+        anns = data._anns[data.images[i]["id"]]
+        for gt, ann in zip(target["masks"].astype(bool), anns):
+            if ann.get("target"):
+                ious.append(mask_iou(mask, gt))
+    return {"images": n, "target_mask_iou": float(np.mean(ious)) if ious else None,
             "seconds_per_image": seconds / max(1, n)}
