@@ -66,9 +66,11 @@ def run_lift(seed: int, compensate: bool = False, config: dict | None = None) ->
     chain = SensorChain(seed=seed + 100_000)
     core = GripCore()
     # the host picks the initial grip force (paper: "determined by factor such as the volume"):
-    # a contact threshold of 0.4-2.5 N gives loose and firm grips alike
+    # a contact threshold of 0.4-2.5 N gives loose and firm grips alike, below a quarter of the
+    # crush force for the cup (a host that knows the object would not start by crushing it)
+    top = 2500 if spec.crush_force_n is None else int(min(2500, spec.crush_force_n * 250))
     core.config.update(closing_speed_cdeg_per_s=6000, max_compensations=8 if compensate else 0,
-                       contact_threshold_mn=int(rng.integers(400, 2500)))
+                       contact_threshold_mn=int(rng.integers(400, top)))
     core.config.update(config or {})
     # the host pre-closes to 8 mm wider than the object (it knows the width from vision)
     width = float(np.max(np.nan_to_num(world_width(world))))
