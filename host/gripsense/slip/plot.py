@@ -40,6 +40,7 @@ def plot_trace(trace: Trace, analysis: Analysis, out: str | Path, title: str = "
     for s in analysis.slip_events:
         ax_d.axvline(s["t_s"], color="tab:red", alpha=0.4, lw=1)
     ax_d.set_yscale("symlog", linthresh=analysis.threshold / 5)
+    ax_d.set_ylim(bottom=0.0)
     ax_d.set_ylabel("|FFT bin 1| of r")
     ax_d.set_xlabel("time (s)")
     ax_d.legend(fontsize=7, loc="upper left")
