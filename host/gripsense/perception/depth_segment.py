@@ -55,7 +55,11 @@ def depth_segment(frame: Frame, params: DepthSegmentParams = DepthSegmentParams(
     with np.errstate(invalid="ignore"):
         fg = (heights > params.min_height_m).astype(np.uint8)
     fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(fg, connectivity=8)
+    no_depth = ~np.isfinite(heights)
+    # Depth edges inside an object (a cup's rim against its inside) leave rings of pixels
+    # without depth that would cut it into pieces: bridge gaps of a few pixels first.
+    bridged = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((7, 7), np.uint8)) & (fg | no_depth)
+    count, labels, stats, centroids = cv2.connectedComponentsWithStats(bridged.astype(np.uint8), connectivity=8)
     h, w = fg.shape
     best, best_dist = None, np.inf
     for k in range(1, count):
@@ -66,12 +70,11 @@ def depth_segment(frame: Frame, params: DepthSegmentParams = DepthSegmentParams(
             best, best_dist = k, dist
     if best is None:
         return np.zeros((h, w), dtype=bool)
-    mask = (labels == best).astype(np.uint8)
+    mask = ((labels == best) & (fg > 0)).astype(np.uint8)
     # Holes without depth inside the object belong to it; so does a one-pixel rim of
     # depth-less pixels, where the stereo match failed on the object's own edge.
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
-    no_depth = ~np.isfinite(heights)
     grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth
     return filled.astype(bool) | grown
