@@ -255,7 +255,7 @@ class World:
             for jaw in (slice(0, 4), slice(4, 8)):
                 share[jaw] = SENSOR_SHARE * w[jaw] / (w[jaw].sum(axis=0, keepdims=True) + 1e-12)
             self._share_key, self._share = key, share
-        return self._share @ strip_n
+        return (self._share * strip_n).sum(axis=1)    # not BLAS, whose kernels vary by CPU
 
     def _dynamics(self, dt: float, normal: float) -> None:
         if (self.object_z == 0.0 and self.object_v == 0.0 and self.gripper_v == 0.0 and self.sticking
