@@ -87,3 +87,10 @@ def test_gather_points_picks_per_cloud():
     out = gather_points(points, index)
     assert out.shape == (2, 1, 2, 2)
     assert torch.equal(out[0, 0], points[0, [4, 0]]) and torch.equal(out[1, 0], points[1, [1, 1]])
+
+
+def test_fps_in_chunks_equals_one_pass():
+    xyz = clouds(10, 1024, 2)          # 10 x 1024 x 1024 entries: two table chunks
+    centred = xyz - xyz.mean(1, keepdim=True)
+    start = (centred ** 2).sum(-1).argmax(1)
+    assert torch.equal(farthest_point_sample(xyz, 40), sampling._fps_stepwise(xyz, 40, start))

@@ -14,8 +14,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-# Below this many table entries (batch x points x points) the pairwise table is built once and
-# each sampling step is a row lookup; above it each step computes distances to the new point.
+# Clouds are sampled in chunks whose pairwise tables (chunk x points x points) stay below this
+# many entries; each sampling step is then a row lookup. Clouds too large for one table
+# compute distances to the new point at each step.
 _TABLE_LIMIT = 1 << 23
 
 
@@ -33,14 +34,20 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
     xyz = xyz.detach()
     centred = xyz - xyz.mean(1, keepdim=True)
     start = (centred * centred).sum(-1).argmax(1)
-    if batch * n * n > _TABLE_LIMIT:
+    if n * n > _TABLE_LIMIT:
         return _fps_stepwise(xyz, npoint, start)
-    table = square_distance(xyz, xyz)
-    if xyz.device.type == "cpu":
-        # On the CPU a NumPy step costs a few microseconds against about 15 for PyTorch's
-        # dispatch, and the sampling loop is nothing but such steps.
-        return torch.from_numpy(_fps_table_numpy(table.float().numpy(), npoint, start.numpy()))
-    return _fps_table_torch(table, npoint, start)
+    chunk = max(1, _TABLE_LIMIT // (n * n))
+    parts = []
+    for first in range(0, batch, chunk):
+        part, part_start = xyz[first:first + chunk], start[first:first + chunk]
+        table = square_distance(part, part)
+        if xyz.device.type == "cpu":
+            # On the CPU a NumPy step costs a few microseconds against about 15 for PyTorch's
+            # dispatch, and the sampling loop is nothing but such steps.
+            parts.append(torch.from_numpy(_fps_table_numpy(table.float().numpy(), npoint, part_start.numpy())))
+        else:
+            parts.append(_fps_table_torch(table, npoint, part_start))
+    return torch.cat(parts)
 
 
 def _fps_table_numpy(table: np.ndarray, npoint: int, start: np.ndarray) -> np.ndarray:
