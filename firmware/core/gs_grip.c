@@ -196,7 +196,9 @@ void gs_grip_sample(struct gs_grip *g, const struct gs_config *c, const uint16_t
                     const uint16_t force_mn[8], uint32_t total_mn, uint32_t t)
 {
     g->det_produced = 0;
-    if (g->state != GS_GRIP_STATE_FAULT) {
+    /* Only while gripping: in OPEN and OPENING a shorted sensor must never stop a release. */
+    if (g->state == GS_GRIP_STATE_CLOSING || g->state == GS_GRIP_STATE_HOLDING ||
+        g->state == GS_GRIP_STATE_COMPENSATING) {
         for (uint8_t ch = 0; ch < 8; ch++) {
             if (adc[ch] >= GS_ADC_FULL_SCALE) {
                 /* Keep the angle: releasing could drop the object. */

@@ -150,6 +150,7 @@ def test_host_silence_while_holding_is_reported_and_the_grip_kept(board):
     board.run_ms(400)
     kinds = [m["kind"] for m in board.events(n)]
     assert kinds == [g.EventKind.CONTACT, g.EventKind.HOST_LOST]
-    width = board.pulses[-1].width_us
+    width = round(board.pulses[-1].width_us)
+    n = len(board.pulses)
     board.run_ms(100)
-    assert board.pulses[-1].width_us == width and board.pulses[-1].rise_us > board.pulses[-2].rise_us
+    assert [round(p.width_us) for p in board.pulses[n:]] == [width] * 5     # still driven, unchanged
