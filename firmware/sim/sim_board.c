@@ -149,7 +149,15 @@ int sim_board_init(struct sim_board *b, const char *elf_path)
 {
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
-    if (elf_read_firmware(elf_path, &fw) != 0) {
+    /* simavr reports what it loads on stdout, which carries our answers: send that to stderr. */
+    fflush(stdout);
+    int saved = dup(STDOUT_FILENO);
+    dup2(STDERR_FILENO, STDOUT_FILENO);
+    int bad = elf_read_firmware(elf_path, &fw);
+    fflush(stdout);
+    dup2(saved, STDOUT_FILENO);
+    close(saved);
+    if (bad != 0) {
         fprintf(stderr, "gs_sim: cannot read %s as an AVR ELF\n", elf_path);
         return -1;
     }
@@ -162,9 +170,8 @@ int sim_board_init(struct sim_board *b, const char *elf_path)
         return -1;
     }
     avr_init(b->avr);
-    /* simavr reports what it loaded on stdout, which carries the lock-step answers: send it to stderr. */
     fflush(stdout);
-    int saved = dup(STDOUT_FILENO);
+    saved = dup(STDOUT_FILENO);
     dup2(STDERR_FILENO, STDOUT_FILENO);
     avr_load_firmware(b->avr, &fw);
     fflush(stdout);

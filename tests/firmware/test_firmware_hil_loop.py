@@ -1,0 +1,62 @@
+"""Hardware in the loop, closed: the AVR image with the emulator's physics, and the host link over a real pty."""
+
+import json
+
+import pytest
+
+from gripsense.cli import main
+from gripsense.firmware_sim.closed_loop import run_pick
+from gripsense.firmware_sim.pty import PtyBoard
+from gripsense.protocol import generated as g
+from gripsense.protocol.link import GripperLink
+
+pytestmark = pytest.mark.hil
+
+
+def test_close_lift_slip_compensate_with_the_emulators_events():
+    """The bottle scenario of the emulator (350 g, mu 0.3, seed 11), the servo pulse measured on the pin
+    moving the physics: the same decisions in the same order as the emulator's vector, and the bottle held."""
+    vector = json.loads(open("tests/vectors/scenarios/bottle_slip_compensated.json").read())
+    emulator_kinds = [e["kind"] for e in vector["expected"]["events"][1:]]
+    run = run_pick("bottle", mu=0.3, mass_kg=0.35, seed=11, config={"closing_speed_cdeg_per_s": 6000},
+                   total_ms=3500)
+    kinds = run.kinds()
+    assert kinds[0] == "contact"
+    assert set(kinds) == set(emulator_kinds)          # contact, lifted, slip, compensation, host lost
+    assert kinds.index("compensation_applied") == kinds.index("slip_detected") + 1
+    assert run.lifted and not run.dropped and not run.crushed
+    comp = [v for _, k, _, v in run.events if k == "compensation_applied"][0]
+    assert max(w for _, w in run.pulses) >= 500 + comp // 9 - 1   # the step reached the servo pin
+
+
+def test_bench_reports_cycle_exact_numbers(capsys):
+    assert main(["bench", "firmware", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert 999 <= r["sample_rate_hz"] <= 1001                       # 9 channels every millisecond
+    assert abs(r["samples_processed_hz"] - r["sample_rate_hz"]) < 2   # the firmware's clock kept up
+    assert 0 < r["isr_share"] < r["cpu_share"] < 1
+    assert r["max_pass_us"] < 2000                                  # never two samples behind
+    assert r["slip_to_servo_ms"] is not None and 0 < r["slip_to_detection_ms"] < r["slip_to_servo_ms"] < 200
+    assert r["object_held"] and "compensation_applied" in r["events"]
+    assert 0 < r["flash_bytes"] <= 32 * 1024 and 0 < r["static_ram_bytes"] <= 4 * 1024
+
+
+def test_unmodified_host_link_over_a_pty(tmp_path):
+    with PtyBoard(eeprom_path=tmp_path / "ee.bin") as board:
+        with GripperLink.open(board.path, baudrate=1_000_000, heartbeat_s=0.2) as link:
+            assert link.identity["board"] == g.Board.ATMEGA2560
+            link.config_set("telemetry_rate_hz", 200)
+            assert link.config_get("telemetry_rate_hz") == 200
+            msg = link.messages.get(timeout=5)
+            while msg.name != "telemetry":
+                msg = link.messages.get(timeout=5)
+            assert msg["state"] == g.GripState.OPEN
+            assert link.firmware_stats()["bad_crc"] == 0
+
+
+def test_device_info_command_against_the_simulated_board(capsys):
+    with PtyBoard() as board:
+        assert main(["device", "info", "--port", board.path, "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["board"] == "atmega2560" and "simulated" in info["build_options"]
+    assert info["schema_hash"] == f"{g.SCHEMA_HASH:08x}"
