@@ -18,11 +18,15 @@ CORE_C := $(wildcard $(CORE_DIR)/*.c)
 CORE_CXX := $(wildcard $(CORE_DIR)/*.cpp)
 CORE_S := $(wildcard $(CORE_DIR)/*.S)
 
+# 0 for a gripper without the vacuum pressure sensor on A8 (platformio.ini has both environments).
+GS_HAVE_PRESSURE_SENSOR ?= 1
+
 AVR_CC := avr-gcc
 AVR_CXX := avr-g++
 # Flags follow the Arduino core's platform.txt for the Mega 2560.
 AVR_COMMON := -mmcu=$(MCU) -DF_CPU=16000000L -DARDUINO=10819 -DARDUINO_AVR_MEGA2560 -DARDUINO_ARCH_AVR \
-	-Os -g -ffunction-sections -fdata-sections $(LTO) -I$(CORE_DIR) -I$(ARDUINO)/variants/mega -Icore -Iboard/avr
+	-Os -g -ffunction-sections -fdata-sections $(LTO) -I$(CORE_DIR) -I$(ARDUINO)/variants/mega -Icore -Iboard/avr \
+	-DGS_HAVE_PRESSURE_SENSOR=$(GS_HAVE_PRESSURE_SENSOR)
 AVR_CFLAGS := $(AVR_COMMON) -std=gnu11 -fno-fat-lto-objects
 # Debian's gcc-avr 5.4 lacks DECIMAL_DIG in C++11 mode, which the core's headers need.
 AVR_CXXFLAGS := $(AVR_COMMON) -std=gnu++11 -fpermissive -fno-exceptions -fno-threadsafe-statics \
@@ -34,11 +38,11 @@ CORE_OBJ := $(patsubst $(CORE_DIR)/%,$(BUILD)/arduino/%.o,$(CORE_C) $(CORE_CXX) 
 
 all: $(BUILD)/gripsense.hex size
 
-$(BUILD)/avr/%.c.o: %.c $(wildcard core/*.h board/avr/*.h)
+$(BUILD)/avr/%.c.o: %.c $(wildcard core/*.h board/avr/*.h) Makefile
 	@mkdir -p $(dir $@)
 	$(AVR_CC) $(AVR_CFLAGS) $(WARN) -c $< -o $@
 
-$(BUILD)/avr/%.cpp.o: %.cpp $(wildcard core/*.h board/avr/*.h)
+$(BUILD)/avr/%.cpp.o: %.cpp $(wildcard core/*.h board/avr/*.h) Makefile
 	@mkdir -p $(dir $@)
 	$(AVR_CXX) $(AVR_CXXFLAGS) $(WARN) -c $< -o $@
 
@@ -97,7 +101,11 @@ $(BUILD)/sim/gs_sim: $(wildcard sim/*.c sim/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(SIM_FLAGS) $(wildcard sim/*.c) $(SIM_LIBS) -o $@
 
+# The firmware's own sources, one per line (tests compare them with platformio.ini's filter).
+sources:
+	@printf '%s\n' $(FW_C) $(FW_CXX)
+
 clean:
 	rm -rf $(BUILD)
 
-.PHONY: all size native fuzz sim clean
+.PHONY: all size sources native fuzz sim clean
