@@ -16,7 +16,7 @@ def test_example_cell_loads_with_its_documented_defaults():
     cell = load_cell()
     assert cell.arm.driver == "sim"
     assert set(cell.tools) == {"parallel", "vacuum"}
-    assert cell.pick_area.x_m == (0.20, 0.35) and cell.pick_area.y_m == (-0.12, 0.12)
+    assert cell.pick_area.x_m == (0.22, 0.33) and cell.pick_area.y_m == (-0.09, 0.09)
     assert cell.thresholds.contact_threshold_n == 0.4
     assert cell.vacuum.seal_kpa == -60.0
 

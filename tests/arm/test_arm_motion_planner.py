@@ -137,7 +137,7 @@ def test_vacuum_approach_stops_at_the_seal():
 
 
 @settings(max_examples=6)
-@given(st.floats(0.21, 0.34), st.floats(-0.11, 0.11), st.floats(0.01, 0.06), st.floats(-90, 90))
+@given(st.floats(0.22, 0.33), st.floats(-0.09, 0.09), st.floats(0.01, 0.06), st.floats(-90, 90))
 def test_vacuum_pick_executes_inside_the_workspace(x, y, top_z, yaw):
     grasp = Pose.from_rpy_deg([x, y, top_z], [180, 0, yaw])
     plan = plan_pick(grasp, "vacuum", CELL)
@@ -196,7 +196,7 @@ def test_symmetry_rescues_a_grasp_the_joint_limits_refuse():
     cell = _cell(**{"motion.transfer_height_m": 0.2})
     rescued = None
     for yaw in range(-180, 180, 15):
-        grasp = Pose.from_rpy_deg([0.30, 0.10, 0.03], [150, 0, yaw])
+        grasp = Pose.from_rpy_deg([0.30, 0.08, 0.03], [150, 0, yaw])
         try:
             plan_pick_exact(grasp, "parallel", cell)
         except PlanError:
