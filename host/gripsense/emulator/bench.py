@@ -195,9 +195,12 @@ def measure_speed(seconds: float = 5.0) -> tuple[float, float]:
     bare = seconds / (time.perf_counter() - t0)
     cpu = seconds / (time.process_time() - c0)
     with GripperLink.open("emu://?object=bottle&seed=1") as link:
+        link.config_set("closing_speed_cdeg_per_s", 6000)
         link.grip_close()
         t0 = time.perf_counter()
-        link.port.advance(seconds)
+        link.port.advance(seconds / 2)
+        link.grip_lift()                       # the same workload as above: the world lifts
+        link.port.advance(seconds / 2)
         while link.port.board.output_waiting:
             time.sleep(0.001)
         linked = seconds / (time.perf_counter() - t0)
