@@ -242,6 +242,10 @@ def scenarios() -> list[Scenario]:
         Scenario("saturation_fault", "a sensor at full scale while holding: fault, servo kept; "
                  "grip_open leaves the fault", 400, [close, Step("grip_open", at=300)], object=None,
                  adc=lambda t: ([1023] + _synthetic_grip(t)[1:]) if 200 <= t < 250 else _synthetic_grip(t)),
+        Scenario("saturated_sensor_during_release", "a sensor shorted to full scale: fault while holding, "
+                 "grip_open still opens all the way (no fault while opening or open), grip_close faults at once",
+                 700, [close, Step("grip_open", at=150), Step("grip_close", at=650)], object=None,
+                 adc=lambda t: ([1023] + _synthetic_grip(t)[1:]) if t >= 100 else _synthetic_grip(t)),
         Scenario("zero_variance_reference", "all sensors equal at contact: the reference is retried "
                  "until the pattern has variance", 300, [close], object=None,
                  adc=lambda t: ([0] * 8 if t < 20 else [400] * 8 if t < 100 else [int(a * 0.6) for a in PATTERN])
