@@ -272,7 +272,6 @@ class EmulatedBoard:
                     tm["servo_angle_cdeg"] = max(-32768, min(32767, tm["servo_angle_cdeg"]))
                     self._unsolicited("telemetry", tm)
                 if self.trace is not None:
-                    result.adc = adc
                     self.trace.append(result)
 
     def advance(self, seconds: float) -> None:

@@ -104,6 +104,7 @@ class SampleResult:
     servo_cdeg: int | None
     telemetry: dict[str, Any] | None
     events: list[Event]
+    adc: list[int] | None = None
 
 
 class GripCore:
@@ -292,7 +293,7 @@ class GripCore:
 
         events, self._events = self._events, []
         self.t += 1
-        return SampleResult(t, forces, determinant, self.angle, telemetry, events)
+        return SampleResult(t, forces, determinant, self.angle, telemetry, events, list(adc))
 
     def _closing(self, forces, total) -> None:
         cfg = self.config
