@@ -121,17 +121,23 @@ def _plan_rows(plans, rows):
     return [(c[rows].long(), [g[rows].long() for g in groups]) for c, groups in plans]
 
 
-def test_error_deg(network, points, targets, head: str) -> float:
-    """Mean eq. 2 error (degrees) of the network on normalised points, in eval mode."""
+def test_error_deg(network, points, targets, head: str, equivalents=None) -> float:
+    """Mean eq. 2 error (degrees) of the network on normalised points, in eval mode; with
+    `equivalents` (M, K, 4) the error to the nearest equivalent grasp."""
     import torch
 
     from gripsense.grasp.losses import geodesic_angle, output_to_quaternion
 
+    def batch_error(i):
+        q = output_to_quaternion(network(points[i:i + 64]).float(), head)
+        if equivalents is None:
+            return geodesic_angle(q, targets[i:i + 64])
+        return geodesic_angle(q.unsqueeze(1), equivalents[i:i + 64]).min(1).values
+
     was_training = network.training
     network.eval()
     with torch.no_grad():
-        angles = [geodesic_angle(output_to_quaternion(network(points[i:i + 64]).float(), head), targets[i:i + 64])
-                  for i in range(0, len(points), 64)]
+        angles = [batch_error(i) for i in range(0, len(points), 64)]
     network.train(was_training)
     return float(torch.cat(angles).mean().rad2deg()) if angles else float("nan")
 
@@ -168,6 +174,10 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
     if test_set is not None and len(test_set):
         test_points = torch.from_numpy(normalise(test_set.points)[0]).to(device)
         test_targets = torch.from_numpy(test_set.quaternion).float().to(device)
+        # A symmetric loss lets the network answer with any equivalent grasp: follow the
+        # symmetric-aware error then.
+        test_equivalents = (torch.from_numpy(test_set.equivalents()).float().to(device)
+                            if config.symmetric else None)
     else:
         test_points = None
     trainer = DistributedDataParallel(network, device_ids=[device.index] if device.type == "cuda" else None) \
@@ -199,7 +209,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
             result.steps += 1
         test_deg = None
         if rank == 0 and test_points is not None and (epoch % config.eval_every == 0 or epoch == config.epochs):
-            test_deg = test_error_deg(network, test_points, test_targets, config.head)
+            test_deg = test_error_deg(network, test_points, test_targets, config.head, test_equivalents)
         entry = {"epoch": epoch, "train_loss": float(np.mean(losses)) if losses else float("nan"), "test_deg": test_deg}
         result.history.append(entry)
         elapsed = time.perf_counter() - started
@@ -211,7 +221,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
                      f"({elapsed:.0f} s, about {eta:.0f} s left)")
         if config.time_budget_s is not None and elapsed >= config.time_budget_s and epoch < config.epochs:
             if rank == 0 and test_points is not None and test_deg is None:
-                entry["test_deg"] = test_error_deg(network, test_points, test_targets, config.head)
+                entry["test_deg"] = test_error_deg(network, test_points, test_targets, config.head, test_equivalents)
             result.stopped_early = True
             progress(f"time budget of {config.time_budget_s:.0f} s spent: stopping after epoch {epoch}")
             break
