@@ -2,7 +2,8 @@
 
 `draw_scenario(object, seed)` is what `gripsense pick --sim` and `gripsense experiment` use.
 The ranges are the honest spread of the paper's everyday objects, including the hard cases:
-- position: uniform in the cell's pick area (the paper's white rectangle); yaw uniform in 360°;
+- position: uniform in the cell's pick area (the paper's white rectangle) less a 1 cm margin, so that
+  a grasp estimated a few mm off still passes the planner's pick-area check; yaw uniform in 360°;
 - mass: bottle 0.15-0.55 kg (empty to nearly full 500 mL), paper cup 0.010-0.060 kg (empty to a
   little water), others ±20 % of nominal;
 - friction: catalogue mu × U(0.7, 1.15): dusty, wet-fingered or greasy surfaces are worse, never
@@ -23,6 +24,7 @@ from gripsense.objects import ObjectSpec, get_object
 MASS_RANGE_KG = {"bottle": (0.15, 0.55), "paper_cup": (0.010, 0.060)}
 MASS_SPREAD = 0.20
 MU_FACTOR = (0.70, 1.15)
+AREA_MARGIN_M = 0.01
 
 
 @dataclass(frozen=True)
@@ -50,7 +52,7 @@ def draw_scenario(object_name: str, seed: int, pick_area=((0.22, 0.33), (-0.10, 
     """The trial `seed` of `object_name`; `randomise_physics=False` keeps catalogue mass and friction."""
     spec = get_object(object_name)
     rng = np.random.default_rng([seed, 7919])
-    (x0, x1), (y0, y1) = pick_area
+    (x0, x1), (y0, y1) = ((lo + AREA_MARGIN_M, hi - AREA_MARGIN_M) for lo, hi in pick_area)
     x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
     yaw = float(rng.uniform(-math.pi, math.pi))
     if randomise_physics:
