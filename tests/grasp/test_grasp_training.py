@@ -143,3 +143,13 @@ def test_torchrun_two_processes_train_one_model(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     record = load_checkpoint(tmp_path / "ddp" / "model.pt").record
     assert record["world_size"] == 2
+
+
+def test_init_continues_from_a_checkpoint_and_refuses_another_network(trained, split):
+    _, out = trained
+    cont = train(TrainConfig(architecture="pointnet", epochs=1, lr=1e-9, init=str(out / "model.pt"), **TINY),
+                 *split, progress=lambda s: None)
+    assert np.isclose(cont.errors["mean_deg"], load_checkpoint(out / "model.pt").record["errors"]["mean_deg"], atol=0.5)
+    with pytest.raises(ConfigError, match="differs"):
+        train(TrainConfig(architecture="pointnet2", epochs=1, init=str(out / "model.pt"), **TINY), *split,
+              progress=lambda s: None)

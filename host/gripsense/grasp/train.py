@@ -47,6 +47,7 @@ class TrainConfig:
     device: str = "auto"
     bf16: bool = False
     time_budget_s: float | None = None   # stop after the epoch that passes this (CPU runs)
+    init: str | None = None              # start from this checkpoint's weights (fine-tuning)
 
     def validate(self) -> None:
         if self.architecture not in ARCHITECTURES:
@@ -164,7 +165,15 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
         raise InputError(f"training set has {len(train_set)} samples; need at least 2")
     torch.manual_seed(config.seed)
     model_config = ModelConfig(config.architecture, config.head, train_set.num_points, config.width, config.dropout)
-    network = build_model(model_config).to(device)
+    network = build_model(model_config)
+    if config.init:
+        from gripsense.grasp.checkpoint import load_checkpoint
+        start = load_checkpoint(config.init)
+        if start.config != model_config:
+            raise ConfigError(f"--init {config.init}: its network ({start.config.to_dict()}) differs from the one "
+                              f"asked for ({model_config.to_dict()}); match --arch, --head, --width and the points")
+        network.load_state_dict(start.network.state_dict())
+    network = network.to(device)
     if world > 1 and device.type == "cuda":
         network = torch.nn.SyncBatchNorm.convert_sync_batchnorm(network)
     points = torch.from_numpy(normalise(train_set.points)[0]).to(device)
