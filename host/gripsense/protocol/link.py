@@ -9,6 +9,7 @@ Unsolicited frames (telemetry, events, logs) are read by a background thread and
 
 from __future__ import annotations
 
+import errno
 import os
 import queue
 import threading
@@ -71,7 +72,8 @@ def open_port(port: str, baudrate: int = g.DEFAULT_BAUD, read_timeout_s: float =
         raise
     except (serial.SerialException, ValueError, OSError) as exc:
         text = str(exc)
-        if "busy" in text.lower() or "lock" in text.lower():
+        if getattr(exc, "errno", None) == errno.EBUSY or "could not exclusively lock" in text.lower() \
+                or "resource busy" in text.lower():
             hint = "another program holds it: close it (serial monitor, another gripsense) and retry"
         elif "ermission" in text:
             hint = "add your user to the dialout group (`sudo usermod -aG dialout $USER`, then log in again)"
