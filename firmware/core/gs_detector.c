@@ -63,11 +63,6 @@ uint16_t gs_isqrt32(uint32_t v)
     return (uint16_t)res;
 }
 
-static int32_t shr_trunc(int32_t x, uint8_t n)
-{
-    return x >= 0 ? x >> n : -((-x) >> n);
-}
-
 static int32_t shr_floor(int32_t x, uint8_t n)
 {
     return x >= 0 ? x >> n : ~((~x) >> n);
@@ -78,34 +73,38 @@ static int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
     return x < lo ? lo : x > hi ? hi : x;
 }
 
-/* centre, then normalise (3.2) into d; returns 0 for zero variance. */
+/* centre, then normalise (3.2) into d; returns 0 for zero variance. Sums and centred values fit 24 bits:
+   s <= 8 * 65535 < 2^23 and |8 v - s| < 2^22. */
 static uint8_t centred(const uint16_t v[8], int16_t d[8])
 {
-    int32_t s = 0, m = 0, c[8];
+    gs_i24 s = 0, m = 0, c[8];
     for (uint8_t i = 0; i < 8; i++)
         s += v[i];
     for (uint8_t i = 0; i < 8; i++) {
-        c[i] = 8 * (int32_t)v[i] - s;
-        int32_t a = c[i] < 0 ? -c[i] : c[i];
+        c[i] = (gs_i24)((gs_i24)v[i] * 8 - s);
+        gs_i24 a = c[i] < 0 ? -c[i] : c[i];
         if (a > m)
             m = a;
     }
     if (m == 0)
         return 0;
-    /* The shift counts are found by shifting one step at a time: a variable 32-bit shift is a loop on the AVR. */
+    /* The shift counts are found by shifting one step at a time: a variable shift is a loop on the AVR. */
     if (m >= NORM_HIGH) {
         uint8_t k = 0;
-        for (int32_t mm = m; mm >= NORM_HIGH; mm >>= 1)
+        for (gs_i24 mm = m; mm >= NORM_HIGH; mm >>= 1)
             k++;
         for (uint8_t i = 0; i < 8; i++)
-            d[i] = (int16_t)shr_trunc(c[i], k);
+            d[i] = (int16_t)(c[i] >= 0 ? c[i] >> k : -((-c[i]) >> k));   /* truncation toward zero */
     } else {
         uint8_t k = 0;
-        for (int32_t mm = m << 1; mm < NORM_HIGH; mm <<= 1)
+        for (int16_t mm = (int16_t)(m << 1); mm < NORM_HIGH; mm = (int16_t)(mm << 1))
             k++;
-        /* c * 2^k, as a shift of the magnitude (never a left shift of a negative): no 32-bit multiply. */
-        for (uint8_t i = 0; i < 8; i++)
-            d[i] = (int16_t)(c[i] >= 0 ? (c[i] << k) : -((-c[i]) << k));
+        /* |c| < 2^14 here: 16-bit from now on. c * 2^k, as a shift of the magnitude (never a left shift
+           of a negative). */
+        for (uint8_t i = 0; i < 8; i++) {
+            int16_t x = (int16_t)c[i];
+            d[i] = (int16_t)(x >= 0 ? (x << k) : -((-x) << k));
+        }
     }
     return 1;
 }
@@ -128,6 +127,8 @@ uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uin
     int16_t d[8];
     gs_detector_clear(det);
     det->window = window;
+    det->phase_whole = (uint16_t)(1024u / window);   /* 1024 = whole N + part, for the phase steps */
+    det->phase_part = (uint8_t)(1024u % window);
     if (!centred(x_mn, d))
         return 0;
     int32_t sx = gs_isqrt32(sum_squares(d));
@@ -180,11 +181,19 @@ uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint
     if (det->n == 0)
         det->first = r;
     int32_t delta = clamp32((int32_t)r - det->first, -32767, 32767);
-    uint16_t p = (uint16_t)(((uint16_t)det->n * 1024u) / det->window);
+    uint16_t p = det->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
     det->re += q15_mul(delta, cos1024(p));
     det->im += q15_mul(delta, sin1024(p));
+    det->phase = (uint16_t)(det->phase + det->phase_whole);
+    det->phase_rem = (uint8_t)(det->phase_rem + det->phase_part);
+    if (det->phase_rem >= det->window) {
+        det->phase_rem = (uint8_t)(det->phase_rem - det->window);
+        det->phase++;
+    }
     if (++det->n < det->window)
         return 0;
+    det->phase = 0;
+    det->phase_rem = 0;
     uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
     det->n = 0;
     det->re = det->im = 0;

@@ -13,6 +13,10 @@ struct gs_detector {
     int16_t r_q15;       /* latest r (0 before any) */
     int32_t re, im;      /* bin-1 accumulators of the current window */
     uint32_t last_det;   /* latest determinant in millionths (0 before any) */
+    uint16_t phase;      /* floor(n * 1024 / N) for the next r */
+    uint8_t phase_rem;   /* (n * 1024) mod N */
+    uint16_t phase_whole;
+    uint8_t phase_part;  /* 1024 = phase_whole * N + phase_part */
 };
 
 void gs_detector_clear(struct gs_detector *det);
