@@ -11,20 +11,16 @@
 #define ADPS_FSR ((1 << ADPS2) | (1 << ADPS1) | (1 << ADPS0))
 #define ADPS_PRESSURE ((1 << ADPS2) | (1 << ADPS1))
 
+#define START_FSR ((uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | ADPS_FSR))
+#define START_PRESSURE ((uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | ADPS_PRESSURE))
+
 static volatile uint16_t bufs[2][GS_BOARD_CHANNELS];
 static volatile uint8_t filling;      /* the buffer the ISR fills; the other one holds the last round */
-static volatile uint8_t slot;
+static volatile uint16_t *volatile wp; /* where the next result goes */
+static volatile uint8_t slot;         /* the channel being converted */
 static volatile uint8_t busy;
 static volatile uint8_t ready;
 static volatile uint16_t overruns;
-
-static void start(uint8_t ch)
-{
-    /* The mux is latched at the start of a conversion, so it is set only while the ADC is idle. */
-    ADMUX = (uint8_t)((1 << REFS0) | (ch & 7));
-    ADCSRB = ch >= 8 ? (uint8_t)(1 << MUX5) : 0;
-    ADCSRA = (uint8_t)((1 << ADEN) | (1 << ADIE) | (1 << ADSC) | (ch >= 8 ? ADPS_PRESSURE : ADPS_FSR));
-}
 
 void gs_board_adc_init(void)
 {
@@ -44,16 +40,30 @@ ISR(TIMER2_COMPA_vect)
         return; /* cannot happen with 9 conversions < 1 ms; the round simply continues */
     busy = 1;
     slot = 0;
-    start(0);
+    wp = bufs[filling];
+    /* The mux is latched at the start of a conversion, so it is set only while the ADC is idle. */
+    ADMUX = (uint8_t)(1 << REFS0);
+    ADCSRB = 0;
+    ADCSRA = START_FSR;
 }
 
+/* Nine times a millisecond: kept to the bare steps (read, next mux, start). */
 ISR(ADC_vect)
 {
-    uint8_t s = slot;
-    bufs[filling][s] = ADC;
-    if (++s < GS_BOARD_CHANNELS) {
-        slot = s;
-        start(s);
+    volatile uint16_t *p = wp;
+    *p++ = ADC;
+    uint8_t s = (uint8_t)(slot + 1);
+    slot = s;
+    wp = p;
+    if (s < 8) {
+        ADMUX = (uint8_t)((1 << REFS0) | s);
+        ADCSRA = START_FSR;
+        return;
+    }
+    if (s == 8) {                      /* A8 = ADC8: MUX5 in ADCSRB, MUX4:0 = 0 */
+        ADMUX = (uint8_t)(1 << REFS0);
+        ADCSRB = (uint8_t)(1 << MUX5);
+        ADCSRA = START_PRESSURE;
         return;
     }
     /* Round complete: swap buffers instead of copying nine words in the interrupt. */
