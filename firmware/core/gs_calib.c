@@ -18,22 +18,6 @@ uint8_t gs_calib_check(const struct gs_calib_table *t)
     return 0;
 }
 
-uint16_t gs_calib_force(const struct gs_calib_table *t, uint16_t adc)
-{
-    if (adc <= t->adc[0])
-        return t->force_mn[0];
-    if (adc >= t->adc[GS_CALIBRATION_KNOTS - 1])
-        return t->force_mn[GS_CALIBRATION_KNOTS - 1];
-    uint8_t i = 0;
-    while (t->adc[i + 1] <= adc)
-        i++;
-    /* (f[i+1] - f[i]) * (adc - k[i]) <= 65535 * 1022 < 2^26 fits uint32_t, and as adc - k[i] < k[i+1] - k[i]
-       the quotient is below f[i+1] - f[i] <= 65535: the 16-bit-quotient division applies. */
-    uint16_t df = (uint16_t)(t->force_mn[i + 1] - t->force_mn[i]);
-    uint32_t num = (uint32_t)df * (uint16_t)(adc - t->adc[i]);
-    return (uint16_t)(t->force_mn[i] + gs_udiv_q16(num, (uint16_t)(t->adc[i + 1] - t->adc[i])));
-}
-
 /* The default table of every channel (BEHAVIOUR.md section 2): it inverts the emulator's nominal
    sensor chain (FSR 400 against a 4.7 kOhm divider resistor on 5 V), copied, not recomputed. */
 static const uint16_t default_adc[GS_CALIBRATION_KNOTS] = {

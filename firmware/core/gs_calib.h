@@ -29,11 +29,10 @@ struct gs_calib {
 /* 0 when valid, else 1 + the index of the offending field of fsr_calibration_set (1 = adc_counts, 2 = force_mn). */
 uint8_t gs_calib_check(const struct gs_calib_table *t);
 void gs_calib_defaults(struct gs_calib *c);
-/* Force in mN for one ADC reading; clamps below the first and above the last knot (the reference). */
-uint16_t gs_calib_force(const struct gs_calib_table *t, uint16_t adc);
 /* Recompute fast[ch] after ch[ch] changed. */
 void gs_calib_prepare(struct gs_calib *c, uint8_t ch);
-/* The same value as gs_calib_force(&c->ch[ch], adc), faster. */
+/* Force in mN for one reading of channel ch, exactly BEHAVIOUR.md section 2 (f[0] at or below the first
+   knot, f[15] at or above the last, floor of the linear interpolation between). */
 uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc);
 /* All eight channels at once; returns the summed force S. */
 uint32_t gs_calib_convert(struct gs_calib *c, const uint16_t adc[GS_FSR_CHANNELS], uint16_t force_mn[GS_FSR_CHANNELS]);

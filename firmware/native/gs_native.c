@@ -7,6 +7,8 @@
      codec ID HEX               -> codec ok HEX | codec err N   (generated decode, then encode)
      frame ID SEQ FLAGS HEX     -> frame HEX
      udiv NUM DEN               -> udiv FAST EXACT (gs_udiv_q16 and C's / ; quotient < 2^16)
+     calib K0..K15 F0..F15 A... -> calib F... : the fast conversion of the readings A, in order (its
+                                   segment and last-value caches carry from one reading to the next)
      boot CAUSE                 -> power-up with the EEPROM as it is; the boot frames follow
      rx HEX                     -> feed UART bytes
      sample A0..A7 P [N]        -> N (default 1) sample periods with these ADC counts
@@ -27,6 +29,7 @@
 #include <string.h>
 
 #include "gs_app.h"
+#include "gs_calib.h"
 #include "gs_cobs.h"
 #include "gs_crc.h"
 #include "gs_fixed.h"
@@ -128,6 +131,21 @@ static void command(char *line)
     } else if (!strcmp(cmd, "udiv")) {
         long num = arg(&save, 0), den = arg(&save, 1);
         printf("udiv %u %lu\n", gs_udiv_q16((uint32_t)num, (uint16_t)den), (unsigned long)((uint32_t)num / (uint16_t)den));
+    } else if (!strcmp(cmd, "calib")) {
+        static struct gs_calib cal;
+        for (int i = 0; i < GS_CALIBRATION_KNOTS; i++)
+            cal.ch[0].adc[i] = (uint16_t)arg(&save, 0);
+        for (int i = 0; i < GS_CALIBRATION_KNOTS; i++)
+            cal.ch[0].force_mn[i] = (uint16_t)arg(&save, 0);
+        if (gs_calib_check(&cal.ch[0])) {
+            printf("error calib: invalid table\n");
+        } else {
+            gs_calib_prepare(&cal, 0);
+            printf("calib");
+            for (char *t = strtok_r(NULL, " \t\r\n", &save); t; t = strtok_r(NULL, " \t\r\n", &save))
+                printf(" %u", gs_calib_force_fast(&cal, 0, (uint16_t)strtol(t, NULL, 0)));
+            printf("\n");
+        }
     } else if (!strcmp(cmd, "frame")) {
         long id = arg(&save, 0), seq = arg(&save, 0), flags = arg(&save, 0);
         int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, 255);
