@@ -53,7 +53,7 @@ def test_box_grasp_closes_across_its_narrow_side():
     m = to_rotation(label.quaternion_wxyz).as_matrix()
     local_y = np.array([-np.sin(0.4), np.cos(0.4), 0.0])
     assert abs(abs(m[:, 1] @ local_y) - 1) < 1e-9
-    assert np.allclose(label.position_m, [0.3, 0.05, 0.06 - 0.025])
+    assert np.allclose(label.position_m, [0.3, 0.05, 0.06 - 0.03])   # a low box: half its height below the top
     assert label.yaw_order == 2
 
 

@@ -19,7 +19,10 @@ from scipy.spatial.transform import Rotation
 from gripsense.grasp.rotations import canonical_real_part, from_rotation, quat_multiply, z_rotation_wxyz
 from gripsense.objects import ObjectSpec
 
-GRASP_DEPTH_M = 0.025   # how far below the top the jaw centre goes, at most
+# How far below the top the jaw centre goes, at most: a 6.8 cm ball is then gripped at its
+# equator (gripped higher, the pads squeeze it out downwards), and the 44 mm pads stay wholly on
+# a tall object's side.
+GRASP_DEPTH_M = 0.035
 _SQUARE_TOLERANCE_M = 1e-6
 
 
