@@ -124,7 +124,8 @@ def _run_train(args):
     result = train(config, train_set, test_set, out_dir=args.out, progress=lambda s: print(s, file=sys.stderr))
     if result.errors is not None:
         e = result.errors
-        print(f"test error: mean {e['mean_deg']:.2f}°, median {e['median_deg']:.2f}°, symmetric-aware mean "
+        print(f"test error: mean {e['mean_deg']:.2f}°, median {e['median_deg']:.2f}°, as predicted "
+              f"{e['decoded_mean_deg']:.2f}°, symmetric-aware mean "
               f"{e['symmetric_mean_deg']:.2f}°, position {e['position_mean_mm']:.1f} mm; checkpoint {result.checkpoint}")
     return 0
 
@@ -149,6 +150,7 @@ def _run_eval(args):
         print(json.dumps({"model": name, **errors.to_dict()}))
     else:
         print(f"{name} on {errors.samples} samples: mean {errors.mean_deg:.2f}°, median {errors.median_deg:.2f}°, "
+              f"as predicted (jaw-canonical) {errors.decoded_mean_deg:.2f}°, "
               f"symmetric-aware mean {errors.symmetric_mean_deg:.2f}° / median {errors.symmetric_median_deg:.2f}°, "
               f"position {errors.position_mean_mm:.1f} mm")
         for obj, err in errors.per_object_mean_deg.items():

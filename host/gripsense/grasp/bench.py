@@ -142,11 +142,13 @@ def bench_errors(dataset_path, models) -> list[str]:
         data = synthesize(20, seed=99).augment()
         source = "20 synthetic captures, seed 99, augmented to 300"
     paths = models if models is not None else [p for p in [shipped_checkpoint()] if p is not None]
-    lines = [f"test error on {source} (mean / median eq. 2, symmetric-aware mean, position):"]
+    lines = [f"test error on {source} (eq. 2 mean / median on the raw output, as predicted, symmetric-aware "
+             "mean, position):"]
     for name, model in [("PCA grasp", None)] + [(str(p), resolve_model(p)) for p in paths]:
         subset = data if model is None else data.resampled(model.config.num_points, seed=0)
         e = evaluate_model(model, subset)
-        lines.append(f"  {name}: {e.mean_deg:6.2f}° / {e.median_deg:6.2f}°, symmetric {e.symmetric_mean_deg:6.2f}°, "
+        lines.append(f"  {name}: {e.mean_deg:6.2f}° / {e.median_deg:6.2f}°, as predicted {e.decoded_mean_deg:6.2f}°, "
+                     f"symmetric {e.symmetric_mean_deg:6.2f}°, "
                      f"{e.position_mean_mm:5.1f} mm")
     return lines
 

@@ -13,12 +13,15 @@ from gripsense.grasp.rotations import geodesic_deg, symmetric_error_deg
 
 @dataclass
 class GraspErrors:
-    """Errors in degrees: `geodesic` is the paper's eq. 2 against the canonical label,
-    `symmetric` the error to the nearest equivalent grasp (jaw flip, object symmetry)."""
+    """Errors in degrees. `mean_deg`/`median_deg`: the paper's eq. 2 between the network's raw
+    output and the canonical label (Table I). `decoded_mean_deg`: eq. 2 for the grasp that
+    `predict_grasp` returns (the output made canonical among its jaw-flip pair).
+    `symmetric_*`: to the nearest equivalent grasp (jaw flip, object symmetry)."""
 
     samples: int
     mean_deg: float
     median_deg: float
+    decoded_mean_deg: float
     symmetric_mean_deg: float
     symmetric_median_deg: float
     position_mean_mm: float
@@ -29,12 +32,17 @@ class GraspErrors:
 
 
 def grasp_errors(q_pred: np.ndarray, dataset, positions: np.ndarray | None = None) -> GraspErrors:
+    from gripsense.grasp.annotate import canonical_grasp
+
     plain = geodesic_deg(q_pred, dataset.quaternion)
+    decoded = geodesic_deg(np.stack([canonical_grasp(q, 2) for q in q_pred]), dataset.quaternion) \
+        if len(q_pred) else plain
     symmetric = symmetric_error_deg(q_pred, dataset.quaternion, dataset.yaw_order)
     pos = (1000.0 * np.linalg.norm(positions - dataset.position, axis=1).mean()
            if positions is not None and len(dataset) else float("nan"))
     per_object = {str(n): float(plain[dataset.object_name == n].mean()) for n in np.unique(dataset.object_name)}
-    return GraspErrors(len(dataset), float(plain.mean()), float(np.median(plain)), float(symmetric.mean()),
+    return GraspErrors(len(dataset), float(plain.mean()), float(np.median(plain)), float(decoded.mean()),
+                       float(symmetric.mean()),
                        float(np.median(symmetric)), float(pos), per_object)
 
 
@@ -46,5 +54,8 @@ def evaluate_model(model, dataset) -> GraspErrors:
         from gripsense.grasp.predict import predict_orientations
         # The raw output: the paper's eq. 2 is taken on what the network says.
         q = predict_orientations(model, dataset.points, canonical=False)
-    positions = np.stack([grasp_position(p, v) for p, v in zip(dataset.points, q)]) if len(dataset) else None
+    from gripsense.grasp.annotate import canonical_grasp
+    # Positions as predict_grasp computes them: from the jaw-canonical orientation.
+    positions = np.stack([grasp_position(p, canonical_grasp(v, 2)) for p, v in zip(dataset.points, q)]) \
+        if len(dataset) else None
     return grasp_errors(q, dataset, positions)
