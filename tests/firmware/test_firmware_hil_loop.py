@@ -60,3 +60,28 @@ def test_device_info_command_against_the_simulated_board(capsys):
     info = json.loads(capsys.readouterr().out)
     assert info["board"] == "atmega2560" and "simulated" in info["build_options"]
     assert info["schema_hash"] == f"{g.SCHEMA_HASH:08x}"
+
+
+def test_unmodified_host_link_in_lock_step_over_simavr_url(tmp_path):
+    """simavr:// runs the image as fast as the link reads: a grip with the link's own requests and telemetry."""
+    url = f"simavr://?eeprom={tmp_path / 'ee.bin'}&adc=500,520,540,560,580,600,620,640,921"
+    with GripperLink.open(url) as link:
+        assert link.identity["board"] == g.Board.ATMEGA2560
+        link.config_set("contact_threshold_mn", 900)
+        link.config_save()
+        link.grip_close()
+        kinds = []
+        while g.EventKind.CONTACT not in kinds:
+            msg = link.messages.get(timeout=10)
+            if msg.name == "event":
+                kinds.append(msg["kind"])
+        assert kinds == [g.EventKind.BOOT, g.EventKind.CONTACT]
+        assert link.request("config_get", param=1)["value"] == 900
+        assert link.stats.frames_lost == 0 and link.stats.bad_crc == 0
+    with GripperLink.open(url) as link:                # the EEPROM kept the saved value
+        assert link.config_get("contact_threshold_mn") == 900
+
+
+def test_device_info_over_simavr_url(capsys):
+    assert main(["device", "info", "--port", "simavr://"]) == 0
+    assert "atmega2560" in capsys.readouterr().out

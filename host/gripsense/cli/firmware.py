@@ -4,6 +4,10 @@ from __future__ import annotations
 
 
 def register(commands) -> None:
+    # `--port simavr://` for every command that opens a gripper link (pyserial finds the handler by package).
+    import serial
+    if "gripsense.firmware_sim" not in serial.protocol_handler_packages:
+        serial.protocol_handler_packages.append("gripsense.firmware_sim")
     commands.group("firmware", "the gripper firmware (ATmega2560 image, simavr harness)")
     commands.add("firmware build", "build firmware/build/gripsense.elf with avr-gcc and print its size",
                  _build, None)
