@@ -70,3 +70,19 @@ def test_training_step_changes_weights_and_bad_config_is_refused():
         assert "dgcnn" in str(exc)
     else:
         raise AssertionError("accepted an unknown architecture")
+
+
+def test_folding_batch_norm_keeps_eval_outputs():
+    from gripsense.grasp.models import fold_batch_norm
+
+    for arch in ("pointnet", "pointnet2", "pointnet2-msg"):
+        torch.manual_seed(1)
+        net = build_model(ModelConfig(arch, num_points=64, width=0.125))
+        net.train()
+        for _ in range(3):   # give the running statistics something other than 0 and 1
+            net(cloud(8, 64, 5) * 0.7 + 0.1)
+        net.eval()
+        folded = fold_batch_norm(net)
+        assert not any(isinstance(m, torch.nn.BatchNorm1d) for m in folded.modules())
+        x = cloud(3, 64, 6)
+        assert torch.allclose(net(x), folded(x), atol=1e-4)

@@ -73,13 +73,15 @@ def bench_sampling(repeats: int) -> list[str]:
 def bench_inference(repeats: int) -> list[str]:
     import torch
 
-    from gripsense.grasp.models import ModelConfig, build_model
+    from gripsense.grasp.models import ModelConfig, build_model, fold_batch_norm
     from gripsense.grasp.reference import ReferencePointNet2
 
     torch.manual_seed(0)
     x = _cloud(1)
+    ssg = build_model(ModelConfig("pointnet2")).eval()
     runs = [("popular PointNet++ SSG", ReferencePointNet2().eval(), x.transpose(1, 2).contiguous()),
-            ("ours PointNet++ SSG", build_model(ModelConfig("pointnet2")).eval(), x),
+            ("ours PointNet++ SSG", ssg, x),
+            ("ours SSG, batch norm folded", fold_batch_norm(ssg), x),
             ("ours PointNet++ MSG", build_model(ModelConfig("pointnet2-msg")).eval(), x),
             ("ours PointNet", build_model(ModelConfig("pointnet")).eval(), x)]
     lines = ["inference, batch 1, 1024 points, full width (median ms):"]
@@ -88,7 +90,7 @@ def bench_inference(repeats: int) -> list[str]:
         for name, net, inp in runs:
             ms = _median_ms(lambda: net(inp), max(repeats * 4, 8), warmup=2)
             base = base or ms
-            lines.append(f"  {name:24} {ms:8.2f}   ({base / ms:4.1f}x the popular)")
+            lines.append(f"  {name:28} {ms:8.2f}   ({base / ms:4.1f}x the popular)")
     return lines
 
 

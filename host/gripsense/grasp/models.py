@@ -194,3 +194,33 @@ def build_model(config: ModelConfig) -> nn.Module:
     if config.head not in HEADS:
         raise ValueError(f"unknown head {config.head!r}: choose one of {', '.join(HEADS)}")
     return PointNet(config) if config.architecture == "pointnet" else PointNet2(config)
+
+
+def _folded(linear: nn.Linear, norm: nn.BatchNorm1d) -> nn.Linear:
+    scale = norm.weight / torch.sqrt(norm.running_var + norm.eps)
+    bias = linear.bias if linear.bias is not None else torch.zeros_like(norm.running_mean)
+    out = nn.Linear(linear.in_features, linear.out_features, bias=True)
+    out.weight.data.copy_(linear.weight * scale[:, None])
+    out.bias.data.copy_((bias - norm.running_mean) * scale + norm.bias)
+    return out
+
+
+@torch.no_grad()
+def fold_batch_norm(network: nn.Module) -> nn.Module:
+    """A copy of `network` for inference with every batch norm folded into the Linear before
+    it (exact in eval mode): one pass over the activations less per layer."""
+    import copy
+
+    net = copy.deepcopy(network).eval()
+    for module in net.modules():
+        if isinstance(module, nn.Sequential):
+            layers = list(module)
+            for i in range(len(layers) - 1):
+                if isinstance(layers[i], nn.Linear) and isinstance(layers[i + 1], nn.BatchNorm1d):
+                    module[i] = _folded(layers[i], layers[i + 1])
+                    module[i + 1] = nn.Identity()
+        if isinstance(module, SetAbstraction):
+            for i, (first, norm) in enumerate(zip(module.first, module.first_norm)):
+                module.first[i] = _folded(first, norm)
+                module.first_norm[i] = nn.Identity()
+    return net

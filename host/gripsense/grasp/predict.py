@@ -43,7 +43,10 @@ def shipped_checkpoint() -> Path | None:
 
 @lru_cache(maxsize=4)
 def _cached(path: str) -> GraspModel:
-    return load_checkpoint(path)
+    from gripsense.grasp.models import fold_batch_norm
+
+    model = load_checkpoint(path)
+    return GraspModel(fold_batch_norm(model.network), model.config, model.record, model.path)
 
 
 def resolve_model(model=None) -> GraspModel | None:
