@@ -45,19 +45,21 @@ void gs_calib_prepare(struct gs_calib *c, uint8_t ch)
         f->frac[i] = gs_udiv_q16((uint32_t)(df % span) << 16, span); /* part < span: quotient < 2^16 */
     }
     f->seg = 0;
-    f->last_adc = 0xFFFF;
+    for (uint8_t j = 0; j < 16; j++)
+        f->tag[j] = 0xFFFF;
 }
 
 static inline uint16_t convert(const struct gs_calib_table *t, struct gs_calib_fast *fast, uint16_t adc)
 {
     const uint16_t *k = t->adc, *f = t->force_mn;
-    if (adc == fast->last_adc)
-        return fast->last_force;
-    fast->last_adc = adc;
+    uint8_t slot = adc & 15;
+    if (fast->tag[slot] == adc)
+        return fast->val[slot];
+    fast->tag[slot] = adc;
     if (adc <= k[0])
-        return fast->last_force = f[0];
+        return fast->val[slot] = f[0];
     if (adc >= k[GS_CALIBRATION_KNOTS - 1])
-        return fast->last_force = f[GS_CALIBRATION_KNOTS - 1];
+        return fast->val[slot] = f[GS_CALIBRATION_KNOTS - 1];
     uint8_t i = fast->seg;
     if (!(k[i] <= adc && adc < k[i + 1])) {
         i = 0;
@@ -76,7 +78,7 @@ static inline uint16_t convert(const struct gs_calib_table *t, struct gs_calib_f
     uint16_t q = (uint16_t)(((uint32_t)x * fast->frac[i]) >> 16);
     if ((uint32_t)(q + 1) * span <= (uint32_t)part * x)
         q++;
-    return fast->last_force = (uint16_t)(f0 + whole * x + q);
+    return fast->val[slot] = (uint16_t)(f0 + whole * x + q);
 }
 
 uint16_t gs_calib_force_fast(struct gs_calib *c, uint8_t ch, uint16_t adc)

@@ -18,7 +18,9 @@ struct gs_calib_fast {
     uint16_t whole[GS_CALIBRATION_KNOTS - 1];
     uint16_t frac[GS_CALIBRATION_KNOTS - 1];
     uint8_t seg;   /* the segment of the previous reading: readings move little from sample to sample */
-    uint16_t last_adc, last_force; /* the previous conversion (last_adc 0xFFFF = none) */
+    /* Recent conversions, direct-mapped by the low four bits of the reading (tag 0xFFFF = empty): a held
+       sensor's readings jitter among a few counts, so most samples are a lookup. */
+    uint16_t tag[16], val[16];
 };
 
 struct gs_calib {

@@ -154,9 +154,10 @@ int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8
     return (int16_t)clamp32(p < 0 ? -q : q, -32767, 32767);
 }
 
-static int32_t q15_mul(int32_t a, int32_t b)
+/* |a|, |b| <= 32767: a 16 x 16 product, not avr-gcc's 32 x 32 one. */
+static int32_t q15_mul(int16_t a, int16_t b)
 {
-    return shr_floor(a * b + 16384, 15);
+    return shr_floor((int32_t)a * b + 16384, 15);
 }
 
 uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
@@ -182,8 +183,8 @@ uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint
         det->first = r;
     int32_t delta = clamp32((int32_t)r - det->first, -32767, 32767);
     uint16_t p = det->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
-    det->re += q15_mul(delta, cos1024(p));
-    det->im += q15_mul(delta, sin1024(p));
+    det->re += q15_mul((int16_t)delta, cos1024(p));
+    det->im += q15_mul((int16_t)delta, sin1024(p));
     det->phase = (uint16_t)(det->phase + det->phase_whole);
     det->phase_rem = (uint8_t)(det->phase_rem + det->phase_part);
     if (det->phase_rem >= det->window) {
