@@ -188,9 +188,7 @@ def run_simavr(trace: Trace, workdir, telemetry_rate_hz: int = 200) -> dict:
     out = {"replies": [], "events": [], "determinants": [], "servo": [], "states": [], "telemetry": []}
     n = len(trace.adc)
     with SimBoard(eeprom_path=eeprom) as sim:
-        for i in range(0, n, 2000):
-            chunk = trace.adc[i:i + 2000]
-            sim._cmd(f"adcq {i} {len(chunk)} " + " ".join(str(v) for row in chunk for v in row))
+        sim.queue_adc(0, trace.adc)
         by_t: dict[int, bytes] = {}
         pending: dict[int, int] = {}
         seq = 0
@@ -206,12 +204,9 @@ def run_simavr(trace: Trace, workdir, telemetry_rate_hz: int = 200) -> dict:
         for c in trace.commands:
             by_t[c["t"]] = by_t.get(c["t"], b"") + frame(c["name"], c.get("fields", {}), c["t"])
         for t in sorted(by_t):
-            sim._cmd(f"rxat {t} {by_t[t].hex()}")
-        while True:
+            sim.inject_at(t, by_t[t])
+        while sim.rounds() <= n + 2:
             sim.run_ms(50)
-            (line,) = sim._cmd("round")
-            if int(line.split()[1]) > n + 2:
-                break
         sim.run_ms(5)
         msgs = sim.messages
     state, angle, det = int(g.GripState.OPEN), None, 0

@@ -143,6 +143,21 @@ class SimBoard:
             self._cmd("adcs " + " ".join(map(str, counts)))
             self._adc = counts
 
+    def queue_adc(self, first_round: int, rows: list[list[int]]) -> None:
+        """Script the ADC: sample round `first_round + i` converts rows[i] (9 counts); the last row holds after."""
+        for i in range(0, len(rows), 2000):
+            chunk = rows[i:i + 2000]
+            self._cmd(f"adcq {first_round + i} {len(chunk)} " + " ".join(str(int(v)) for r in chunk for v in r))
+
+    def inject_at(self, round_index: int, data: bytes) -> None:
+        """Bytes into the UART when sample round `round_index` starts: handled between samples round-1 and round."""
+        self._cmd(f"rxat {int(round_index)} {bytes(data).hex()}")
+
+    def rounds(self) -> int:
+        """Sample rounds started since power-up or the last reset (round i is the firmware's sample t = i)."""
+        (line,) = self._cmd("round")
+        return int(line.split()[1])
+
     def write(self, data: bytes) -> None:
         """Bytes into the firmware's UART receiver (delivered at 1 Mbaud as simulated time runs)."""
         for i in range(0, len(data), 30000):
