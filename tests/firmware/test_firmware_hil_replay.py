@@ -25,7 +25,7 @@ def _check(trace: Trace, tmp_path, expected_events=None, expected_replies=None):
     assert sim["replies"] == (ref["replies"] if expected_replies is None else expected_replies)
     assert sim["events"] == (ref["events"] if expected_events is None else expected_events)
     assert sim["telemetry"] == ref["telemetry"]
-    assert len(sim["telemetry"]) == len(trace.adc) // 5
+    assert sim["telemetry"]          # compared frame by frame above (a config_set may change the rate)
     return sim
 
 
@@ -43,7 +43,7 @@ def test_avr_image_reproduces_scenario(path, tmp_path):
         _check(trace, tmp_path, want["events"], want["replies"])
 
 
-@pytest.mark.parametrize("seed", [3, 17, 101])
+@pytest.mark.parametrize("seed", [3, 17, 101, 202, 303, 404])
 def test_avr_image_agrees_with_reference_on_generated_traces(seed, tmp_path):
     trace = Trace(adc=_rows(seed, 400), commands=_commands(seed, 400, 6),
                   config={"correlation_window": 4, "slip_threshold_micro": 500, "contact_threshold_mn": 50,
