@@ -44,7 +44,10 @@ def _sim(args) -> int:
         print(board.path, flush=True)
         print(f"the gripsense AVR image runs in simavr on {board.path} (real time); "
               f"try `gripsense device info --port {board.path}`; Ctrl-C stops", file=sys.stderr)
-        signal.signal(signal.SIGTERM, lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
+        def stop(signum, frame):
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, stop)   # `kill` ends it as Ctrl-C does: the pty child goes with it
         try:
             board.proc.wait()
         except KeyboardInterrupt:
