@@ -217,12 +217,13 @@ def _setup_bench(p: argparse.ArgumentParser) -> None:
                    help="which Mask R-CNN forwards to time (untrained weights: the cost is the same)")
     p.add_argument("--open3d", action="store_true", help="compare with Open3D (pip install open3d first)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, help="torch CPU threads for Mask R-CNN (default: torch's choice)")
 
 
 def _run_bench(args) -> int:
     from gripsense.perception.bench import run_bench
 
-    run_bench(frames=args.frames, maskrcnn=args.maskrcnn, open3d=args.open3d, seed=args.seed)
+    run_bench(frames=args.frames, maskrcnn=args.maskrcnn, open3d=args.open3d, seed=args.seed, threads=args.threads)
     return 0
 
 

@@ -40,9 +40,12 @@ def _jaccard(a: np.ndarray, b: np.ndarray) -> float:
     return len(a & b) / max(1, len(a | b))
 
 
-def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, seed: int = 0) -> dict:
+def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, seed: int = 0,
+              threads: int | None = None) -> dict:
     import torch
 
+    if threads:
+        torch.set_num_threads(threads)
     threads = torch.get_num_threads()
     print(f"perception benchmark: 640x480 synthetic frames, {frames} per object, torch threads {threads}", flush=True)
     scenes = {name: [scene_camera(name, seed * 1000 + k).capture() for k in range(frames)] for name in OBJECTS}
@@ -82,6 +85,17 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
         med, p90, d = _timed(lambda: check(next(it)), len(cs))
         _row(name, med, p90, f"{len(d.planes)} planes, {'vacuum' if d.suitable else 'jaw'} {d.diameter_m * 100:.2f} cm")
         results[f"vacuum_{name}_s"] = med
+
+    print("frame to decision (depth segmenter + cloud + vacuum check)", flush=True)
+    for name, fs in scenes.items():
+        it = iter(fs)
+
+        def whole():
+            f = next(it)
+            return check(object_cloud(f, depth_segment(f), f.truth.T_base_camera))
+        med, p90, d = _timed(whole, len(fs))
+        _row(name, med, p90, f"{'vacuum' if d.suitable else 'jaw'} {d.diameter_m * 100:.2f} cm")
+        results[f"total_{name}_s"] = med
 
     params = VacuumParams()
     rng = np.random.default_rng(seed)
