@@ -1,23 +1,9 @@
-"""Fixtures for the firmware tests: the native core process and the golden protocol vectors."""
-
-import json
-from pathlib import Path
+"""Fixtures for the firmware tests: a freshly booted native core, locked and unlocked."""
 
 import pytest
 
 from gripsense.firmware_sim.native import NativeCore
 from gripsense.protocol import generated as g
-
-VECTORS_DIR = Path(__file__).resolve().parents[2] / "protocol" / "vectors"
-
-
-def load_vectors() -> list[dict]:
-    vectors = []
-    for path in sorted(VECTORS_DIR.glob("*.json")):
-        for v in json.loads(path.read_text()):
-            v["file"] = path.name
-            vectors.append(v)
-    return vectors
 
 
 @pytest.fixture

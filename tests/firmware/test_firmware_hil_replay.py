@@ -13,8 +13,7 @@ import pytest
 
 from gripsense.firmware_sim.replay import Trace, run_reference, run_simavr
 
-from test_firmware_scenarios import SCENARIOS, expected_of
-from test_firmware_agreement import _commands, _rows
+from firmware_testlib import SCENARIOS, expected_of, generated_commands, generated_rows
 
 pytestmark = pytest.mark.hil
 
@@ -45,7 +44,7 @@ def test_avr_image_reproduces_scenario(path, tmp_path):
 
 @pytest.mark.parametrize("seed", [3, 17, 101, 202, 303, 404])
 def test_avr_image_agrees_with_reference_on_generated_traces(seed, tmp_path):
-    trace = Trace(adc=_rows(seed, 400), commands=_commands(seed, 400, 6),
+    trace = Trace(adc=generated_rows(seed, 400), commands=generated_commands(seed, 400, 6),
                   config={"correlation_window": 4, "slip_threshold_micro": 500, "contact_threshold_mn": 50,
                           "holdoff_after_compensation_ms": 5, "max_compensations": 2})
     _check(trace, tmp_path)

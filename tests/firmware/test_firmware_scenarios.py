@@ -1,24 +1,14 @@
 """The emulator's scenario vectors (tests/vectors/scenarios) replayed through the native C core, decision for decision."""
 
 import json
-from pathlib import Path
 
 import pytest
 
 from gripsense.firmware_sim.native import NativeCore
 from gripsense.firmware_sim.replay import Trace, run_native
 
-SCENARIOS = sorted((Path(__file__).resolve().parents[1] / "vectors" / "scenarios").glob("*.json"))
+from firmware_testlib import SCENARIOS, expected_of
 
-
-def expected_of(sc: dict) -> dict:
-    """The vector's expected block in run_native's terms (the angle 'none' is -1 there)."""
-    e = sc["expected"]
-    servo = [[t, -1 if a is None else a, p] for t, a, p in e["servo"]]
-    final = dict(e["final"])
-    final["angle_cdeg"] = -1 if final["angle_cdeg"] is None else final["angle_cdeg"]
-    return {"replies": e["replies"], "events": e["events"], "determinants": e["determinants"],
-            "servo": servo, "states": e["states"], "final": final}
 
 
 def test_scenarios_present():

@@ -5,7 +5,7 @@ import pytest
 from gripsense.protocol import generated as g
 from gripsense.protocol.codec import encode_payload
 
-from conftest import load_vectors
+from firmware_testlib import load_vectors
 
 VECTORS = load_vectors()
 
