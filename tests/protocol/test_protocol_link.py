@@ -196,3 +196,22 @@ def test_close_is_clean_and_idempotent():
     assert not link._reader.is_alive()
     with pytest.raises(PortError, match="closed"):
         link.heartbeat()
+
+
+def test_config_save_may_answer_late_without_being_retransmitted():
+    import threading
+    fw = FirmwareScript()
+    pending = {}
+
+    def slow_save(request):
+        if request.name == "config_save":
+            pending["req"] = request
+            return []          # answered later, when the "EEPROM write" is verified
+        return fw(request)
+
+    with link_with(slow_save, timeout_s=0.02, retries=0) as link:
+        timer = threading.Timer(0.3, lambda: link.port.inject(reply_frame(pending["req"], "ack")))
+        timer.start()
+        link.config_save()     # waits its own, longer timeout instead of the 20 ms of other requests
+        timer.join()
+        assert link.stats.retransmitted == 0 and link.stats.timeouts == 0

@@ -26,6 +26,9 @@ from gripsense.protocol.errors import (LinkError, LinkTimeout, NakError, PortErr
                                        VersionMismatch)
 from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
 
+# Requests the firmware may answer late (protocol/README.md): a first config_save writes the whole
+# EEPROM image at 3.4 ms a byte, about 2 s on an ATmega2560.
+SLOW_REQUESTS = {"config_save": 3.0}
 FLASH_HINT = "flash matching firmware with `pio run -t upload` from this gripsense checkout (firmware/README.md)"
 
 
@@ -195,7 +198,7 @@ class GripperLink:
         spec = spec_for(name)
         if not spec.is_request:
             raise CodecError(f"{name} is sent by the firmware, not the host")
-        reply = self._transact(name, fields, retries=self.retries)
+        reply = self._transact(name, fields, retries=self.retries, timeout_s=SLOW_REQUESTS.get(name))
         if reply.name == "nak":
             self._stats.naks += 1
             hint = FLASH_HINT if reply["status"] == g.Status.VERSION_MISMATCH else ""
@@ -204,7 +207,8 @@ class GripperLink:
             raise ProtocolError(f"firmware answered {name} with {reply.name}, expected {spec.reply}")
         return reply
 
-    def _transact(self, name: str, fields: dict, retries: int) -> Message:
+    def _transact(self, name: str, fields: dict, retries: int, timeout_s: float | None = None) -> Message:
+        wait_s = max(self.timeout_s, timeout_s or 0.0)
         with self._request_lock:
             self._check_alive()
             self._seq = (self._seq + 1) & 0xFF
@@ -219,14 +223,14 @@ class GripperLink:
                     if attempt:
                         self._stats.retransmitted += 1
                     self._write(encode_frame(name, fields, seq, int(flags)))
-                    if self._reply_ready.wait(self.timeout_s):
+                    if self._reply_ready.wait(wait_s):
                         self._check_alive()
                         with self._pending_lock:
                             if self._pending_reply is not None:
                                 return self._pending_reply
                 self._stats.timeouts += 1
                 raise LinkTimeout(f"gripper firmware on {self.name} did not answer {name} (seq {seq}) in "
-                                  f"{retries + 1} tries of {self.timeout_s:g} s: check the cable and the board")
+                                  f"{retries + 1} tries of {wait_s:g} s: check the cable and the board")
             finally:
                 with self._pending_lock:
                     self._pending_seq = None
