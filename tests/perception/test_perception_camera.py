@@ -143,16 +143,22 @@ def test_realsense_recording_plays_back_through_the_sdk(tmp_path):
     from gripsense.camera.recording import write_recording
 
     cam = SyntheticCamera(Placement(get_object("box"), 0.3, 0.0), overhead_view(0.3, 0.0), seed=1, intrinsics=SMALL)
-    frames = [cam.capture() for _ in range(2)]
+    frames = [cam.capture() for _ in range(6)]
     path = write_recording(frames, tmp_path / "rec.db3")
+    played = []
     with RealSenseCamera(bag=path) as rs_cam:
-        for original in frames:
-            played = rs_cam.capture()
-            assert played.intrinsics == original.intrinsics
-            assert np.array_equal(played.color_rgb, original.color_rgb)
-            assert np.allclose(played.depth_m, original.depth_m, atol=1e-6)
         with pytest.raises(InputError, match="no more frames"):
-            rs_cam.capture()
+            for _ in range(len(frames) + 1):
+                played.append(rs_cam.capture())
+    # librealsense's frame syncer may drop the first frame set of a playback and the last
+    # (which it pairs with the previous colour); every frame that comes out must be one
+    # recorded frame, colour and depth together, exactly, and in order.
+    assert len(frames) - 2 <= len(played) <= len(frames)
+    index = [next(k for k, f in enumerate(frames) if np.array_equal(g.color_rgb, f.color_rgb)) for g in played]
+    assert index == sorted(set(index))
+    for k, got in zip(index, played):
+        assert got.intrinsics == frames[k].intrinsics
+        assert np.allclose(got.depth_m, frames[k].depth_m, atol=1e-6)
     with RealSenseCamera(bag=path, filters=RealSenseFilters(hole_filling=1)) as filled:
         assert (filled.capture().depth_m == 0).sum() < (frames[0].depth_m == 0).sum()
     with RealSenseCamera(bag=path, filters=RealSenseFilters(decimation=2)) as small:

@@ -83,6 +83,9 @@ class RealSenseCamera(Camera):
         self._started = True
         device = profile.get_device()
         self._playback = None
+        self._last_recorded = None
+        fps = profile.get_stream(rs.stream.color).fps()
+        self._half_period_ms = 500.0 / fps if fps else 16.7
         if bag is not None:
             # Every recorded frame, in order, however slowly we consume them.
             self._playback = device.as_playback()
@@ -174,8 +177,14 @@ class RealSenseCamera(Camera):
         deadline = time.monotonic() + self._timeout_ms / 1000
         while True:
             ok, frames = self._pipeline.try_wait_for_frames(50)
-            if ok:
-                return frames
+            # At the end the syncer can hand out the last frame set once more, or pair the
+            # last depth with the previous colour: skip repeats and pairs more than half a
+            # frame apart.
+            if ok and frames.get_frame_number() != self._last_recorded:
+                self._last_recorded = frames.get_frame_number()
+                depth, colour = frames.get_depth_frame(), frames.get_color_frame()
+                if depth and colour and abs(depth.get_timestamp() - colour.get_timestamp()) <= self._half_period_ms:
+                    return frames
             stopped = self._playback.current_status() == self._rs.playback_status.stopped
             if stopped or time.monotonic() > deadline:
                 raise InputError(f"RealSense recording {self._bag} has no more frames")

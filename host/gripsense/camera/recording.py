@@ -60,6 +60,7 @@ def write_recording(frames: Iterable[Frame], path: str | Path) -> Path:
     colour_sensor.open(colour_profile)
     depth_sensor.start(queue)
     colour_sensor.start(queue)
+    time.sleep(0.2)   # let the recorder's writer attach before the first frame arrives
     try:
         for n, frame in enumerate(frames):
             if frame.intrinsics != first.intrinsics:
@@ -70,7 +71,7 @@ def write_recording(frames: Iterable[Frame], path: str | Path) -> Path:
                 f = rs.software_video_frame()
                 f.pixels = np.ascontiguousarray(pixels).tobytes()
                 f.bpp, f.stride = bpp, frame.intrinsics.width * bpp
-                f.timestamp = n * 1000.0 / 30
+                f.timestamp = (n + 1) * 1000.0 / 30   # milliseconds; 0 would read as "no time"
                 f.domain = rs.timestamp_domain.hardware_clock
                 f.frame_number = n
                 f.profile = profile.as_video_stream_profile()
