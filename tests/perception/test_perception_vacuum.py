@@ -112,3 +112,31 @@ def test_empty_mask_and_missing_depth_give_no_object_found():
     assert "no object found" in check(pts).reason
     f.depth_m[f.truth.mask] = np.nan        # the camera saw nothing on the object
     assert "no object found" in check(object_cloud(f, f.truth.mask, f.truth.T_base_camera)).reason
+
+
+def test_largest_circle_option_finds_room_the_hull_centre_misses():
+    # An L-shaped face: the centre of the hull's extents lies near the notch's corner.
+    big = _rect(0.10, 0.10)
+    notch = (big[:, 0] > 0.0) & (big[:, 1] > -0.01)
+    face = big[~notch]
+    centre = check(face)
+    largest = check(face, VacuumParams(circle="largest"))
+    assert largest.suitable and largest.diameter_m > centre.diameter_m + 0.01
+    # The largest disc fits in the corner where the two arms meet (about 5.5 cm).
+    assert largest.diameter_m == pytest.approx(0.055, abs=0.006)
+    assert largest.grasp_point[0] < 0.0 and largest.grasp_point[1] < 0.0
+
+
+def test_centre_of_mass_check_rejects_an_offset_suction_point():
+    face = _rect(0.06, 0.06)
+    far_com = np.array([0.10, 0.0, 0.0])
+    assert check(face, VacuumParams(check_com=True), com=[0.0, 0.0, 0.0]).suitable
+    d = check(face, VacuumParams(check_com=True, max_com_offset_m=0.02), com=far_com)
+    assert not d.suitable and "centre of mass" in d.planes[0].reasons[0]
+
+
+def test_decisions_are_reproducible_for_a_seed():
+    f = scene_camera("paper_cup", seed=5).capture()
+    pts = object_cloud(f, f.truth.mask, f.truth.T_base_camera)
+    a, b = check(pts), check(pts)
+    assert a.to_dict() == b.to_dict()
