@@ -116,6 +116,8 @@ class CameraConfig:
 class GripperConfig:
     driver: str
     port: str
+    max_grip_force_n: float = 20.0              # summed over the eight FSRs (firmware max_grip_force_mn)
+    open_container_max_force_n: float = 4.5     # the same limit for thin-walled open containers (cups)
 
 
 @dataclass(frozen=True)
@@ -291,7 +293,9 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
                           width=s.integer("width", 16, 4096), height=s.integer("height", 16, 4096), fps=s.integer("fps", 1, 120))
 
     s = sec("gripper")
-    gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"))
+    gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"),
+                            max_grip_force_n=s.number("max_grip_force_n", 0.5, 80.0),
+                            open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0))
     if gripper.driver == "serial" and not gripper.port:
         raise ConfigError(f"{s.where('port')}: driver 'serial' needs the gripper board's serial port, e.g. '/dev/ttyACM0'")
 

@@ -133,6 +133,13 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
     rig.session = session
     if not opts.compensation:
         session.disable_compensation()
+    if p.tool == "parallel":
+        from gripsense.pipeline.grip_limits import max_grip_force_mn
+        limit_mn, open_container = max_grip_force_mn(p.cloud, cell.gripper)
+        rig.link.config_set("max_grip_force_mn", limit_mn)
+        result.grasp_pose["max_grip_force_n"] = limit_mn / 1000.0
+        if open_container:
+            progress(f"grip: looks like an open container, force limit {limit_mn / 1000:.1f} N")
     miss = rig.prepare_grasp(p.tool, p.grasp)
     if miss:
         progress(f"simulation: the planned grasp will miss ({miss})")

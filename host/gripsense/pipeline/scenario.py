@@ -4,8 +4,8 @@
 The ranges are the honest spread of the paper's everyday objects, including the hard cases:
 - position: uniform in the cell's pick area (the paper's white rectangle) less a 1 cm margin, so that
   a grasp estimated a few mm off still passes the planner's pick-area check; yaw uniform in 360°;
-- mass: bottle 0.15-0.55 kg (empty to nearly full 500 mL), paper cup 0.010-0.060 kg (empty to a
-  little water), others ±20 % of nominal;
+- mass: bottle 0.15-0.55 kg (empty to nearly full 500 mL), paper cup 0.010-0.130 kg (empty to half
+  full of water), others ±20 % of nominal;
 - friction: catalogue mu × U(0.7, 1.15): dusty, wet-fingered or greasy surfaces are worse, never
   much better;
 - sensors: the emulator's FSR chain draws its own part-to-part gains (±6 %, datasheet), drift and
@@ -21,7 +21,7 @@ import numpy as np
 
 from gripsense.objects import ObjectSpec, get_object
 
-MASS_RANGE_KG = {"bottle": (0.15, 0.55), "paper_cup": (0.010, 0.060)}
+MASS_RANGE_KG = {"bottle": (0.15, 0.55), "paper_cup": (0.010, 0.130)}
 MASS_SPREAD = 0.20
 MU_FACTOR = (0.70, 1.15)
 AREA_MARGIN_M = 0.01
