@@ -89,6 +89,21 @@ class GripperSession:
         while self.clock.now() < t_end and self.state() != "open":
             self.clock.wait(0.02)
 
+    def lost_while_carrying(self, contact_threshold_n: float) -> bool:
+        """Between the lift and the release, did the summed force drop below the contact threshold?
+
+        The bench has no truth about where the object is; the sensors say whether anything is
+        still between the jaws.
+        """
+        with self._lock:
+            lifted = [e["t_s"] for e in self.events if e["kind"] == "lifted"]
+            released = [e["t_s"] for e in self.events if e["kind"] == "released"]
+            if not lifted:
+                return False
+            t0 = lifted[0] + 0.2      # the lift's own transient
+            t1 = released[-1] if released else float("inf")
+            return any(sum(s.forces_n) < contact_threshold_n for t, s in self.samples if t0 <= t < t1)
+
     def seal_seen(self, since: int) -> bool:
         return "vacuum_sealed" in self.kinds(since)
 

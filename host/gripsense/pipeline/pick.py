@@ -183,15 +183,19 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
                                   "pose": rig.arm.get_pose().to_dict()})
         progress(text)
 
-    with timed(result.timings_s, "execute"):
-        report = execute_plan(rig.arm, plan, cell, grasp=grasp, release=release, seal_seen=seal_seen,
-                              progress=reached, before_step=before, after_step=after)
-        rig.clock.sync()
-    session.close()
-    result.events = list(session.events)
+    try:
+        with timed(result.timings_s, "execute"):
+            report = execute_plan(rig.arm, plan, cell, grasp=grasp, release=release, seal_seen=seal_seen,
+                                  progress=reached, before_step=before, after_step=after)
+            rig.clock.sync()
+    finally:
+        session.close()
+        result.events = list(session.events)     # kept for the report even when a fault ends the run
     placed = report.outcome == "placed"
     carried = result.events[marks["seal"]:marks["place"]] if marks["place"] is not None else []
     reasons = _failure(report.outcome, result, p.tool, rig.outcome() if rig.simulated else {}, carried)
+    if p.tool == "parallel" and placed and session.lost_while_carrying(cell.thresholds.contact_threshold_n):
+        reasons.append("the forces vanished while carrying: the object left the jaws")
     result.success = placed and not reasons
     if reasons:
         result.failure_reason = "; ".join(reasons)
