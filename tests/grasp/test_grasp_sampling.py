@@ -38,6 +38,7 @@ def test_fps_paths_agree():
     numpy_path = sampling._fps_table_numpy(table.numpy(), 64, start.numpy())
     assert np.array_equal(numpy_path, sampling._fps_table_torch(table, 64, start).numpy())
     assert np.array_equal(numpy_path, sampling._fps_stepwise(xyz, 64, start).numpy())
+    assert np.array_equal(numpy_path, sampling._fps_rows_numpy(xyz.numpy(), 64, start.numpy()))
 
 
 @settings(max_examples=20)

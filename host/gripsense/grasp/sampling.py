@@ -18,6 +18,7 @@ import torch
 # many entries; each sampling step is then a row lookup. Clouds too large for one table
 # compute distances to the new point at each step.
 _TABLE_LIMIT = 1 << 23
+_ROWS_BATCH = 2
 
 
 def square_distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -34,6 +35,10 @@ def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
     xyz = xyz.detach()
     centred = xyz - xyz.mean(1, keepdim=True)
     start = (centred * centred).sum(-1).argmax(1)
+    if xyz.device.type == "cpu" and batch <= _ROWS_BATCH:
+        # A single cloud (inference): distances to each new sample in preallocated buffers
+        # beat building the full table, whose fresh megabytes fault in page by page.
+        return torch.from_numpy(_fps_rows_numpy(xyz.float().numpy(), npoint, start.numpy()))
     if n * n > _TABLE_LIMIT:
         return _fps_stepwise(xyz, npoint, start)
     chunk = max(1, _TABLE_LIMIT // (n * n))
@@ -60,6 +65,23 @@ def _fps_table_numpy(table: np.ndarray, npoint: int, start: np.ndarray) -> np.nd
         farthest = nearest.argmax(1)
         out[:, k] = farthest
         np.minimum(nearest, table[rows, farthest], out=nearest)
+    return out
+
+
+def _fps_rows_numpy(xyz: np.ndarray, npoint: int, start: np.ndarray) -> np.ndarray:
+    batch, n, _ = xyz.shape
+    rows = np.arange(batch)
+    out = np.empty((batch, npoint), dtype=np.int64)
+    delta = np.empty_like(xyz)
+    step = np.empty((batch, n), dtype=xyz.dtype)
+    nearest = np.full((batch, n), np.inf, dtype=xyz.dtype)
+    farthest = start.astype(np.int64)
+    for k in range(npoint):
+        out[:, k] = farthest
+        np.subtract(xyz, xyz[rows, farthest][:, None, :], out=delta)
+        np.einsum("bnk,bnk->bn", delta, delta, out=step)
+        np.minimum(nearest, step, out=nearest)
+        farthest = nearest.argmax(1)
     return out
 
 
