@@ -135,8 +135,9 @@ def test_cli_train_eval_and_table1_reduced(tmp_path, capsys):
 def test_torchrun_two_processes_train_one_model(tmp_path):
     data = box_dataset(8, 32, seed=6)
     path = data.save(tmp_path / "d.npz")
-    gripsense = [a for a in (sys.prefix + "/bin/gripsense",)][0]
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29517", gripsense,
+    gripsense = tmp_path / "gripsense_entry.py"   # torchrun runs a script: the CLI's entry point
+    gripsense.write_text("import sys\nfrom gripsense.cli import main\nsys.exit(main())\n")
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29517", str(gripsense),
            "grasp", "train", "--dataset", str(path), "--out", str(tmp_path / "ddp"), "--arch", "pointnet",
            "--epochs", "2", "--width", "0.125", "--batch-size", "6", "--threads", "1", "--device", "cpu"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
