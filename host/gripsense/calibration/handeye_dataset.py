@@ -15,23 +15,14 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.arm.pose import Pose
+from gripsense.camera.frame import Intrinsics
 from gripsense.calibration.charuco import BoardSpec
 from gripsense.errors import InputError
 
 
 @dataclass(frozen=True)
-class CameraModel:
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    dist: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
-
-    @property
-    def matrix(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+class CameraModel(Intrinsics):
+    """The camera of a hand-eye dataset: `Intrinsics` read from camera.json, with its checks."""
 
     @property
     def dist_array(self) -> np.ndarray:
@@ -42,15 +33,11 @@ class CameraModel:
         try:
             m = cls(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]), float(d["cx"]), float(d["cy"]),
                     tuple(float(v) for v in d.get("dist", (0.0,) * 5)))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, InputError) as exc:
             raise InputError(f"camera.json: {exc!s} missing or invalid; give width, height, fx, fy, cx, cy, dist") from None
-        if m.width <= 0 or m.height <= 0 or m.fx <= 0 or m.fy <= 0 or len(m.dist) not in (4, 5, 8, 12, 14):
-            raise InputError("camera.json: width/height/fx/fy must be positive and dist 4, 5, 8, 12 or 14 numbers")
+        if len(m.dist) not in (4, 5, 8, 12, 14):
+            raise InputError("camera.json: dist must hold 4, 5, 8, 12 or 14 numbers")
         return m
-
-    def to_dict(self) -> dict:
-        return {"width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx,
-                "cy": self.cy, "dist": list(self.dist)}
 
 
 @dataclass(frozen=True)

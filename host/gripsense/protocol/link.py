@@ -15,7 +15,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import serial
 
@@ -24,7 +24,7 @@ from gripsense.protocol import generated as g
 from gripsense.protocol.codec import CodecError, Message, spec_for
 from gripsense.protocol.errors import (LinkError, LinkTimeout, NakError, PortError, ProtocolError,
                                        VersionMismatch)
-from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
+from gripsense.protocol.framing import DecodedFrame, FrameDecoder, FrameStats, encode_frame
 
 # Requests the firmware may answer late (protocol/README.md): a first config_save writes the whole
 # EEPROM image at 3.4 ms a byte, about 2 s on an ATmega2560.
@@ -33,16 +33,9 @@ FLASH_HINT = "flash matching firmware with `pio run -t upload` from this gripsen
 
 
 @dataclass
-class LinkStats:
+class LinkStats(FrameStats):
     """Host-side counters: the receiver's frame counters plus what the link itself saw."""
 
-    frames_ok: int = 0
-    bad_crc: int = 0
-    bad_cobs: int = 0
-    oversize: int = 0
-    truncated: int = 0
-    unknown_id: int = 0
-    bad_length: int = 0
     requests: int = 0
     retransmitted: int = 0
     timeouts: int = 0
@@ -53,9 +46,6 @@ class LinkStats:
     events_lost: int = 0         # gaps in event_index
     queue_dropped: int = 0       # unsolicited messages dropped because nobody drained `messages`
     callback_errors: int = 0     # subscriber callbacks that raised
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 def open_port(port: str, baudrate: int = g.DEFAULT_BAUD, read_timeout_s: float = 0.02) -> serial.SerialBase:
