@@ -9,7 +9,7 @@ def test_offline_replay_matches_the_firmware_decisions():
         lift = bench.run_lift(seed)
         labels.add(lift.label)
         firmware = [i for i, kind in lift.events if kind == "slip_detected"]
-        offline = bench.detections(bench.r_series(lift), lift.lift_index, 16, 5000)
+        offline = bench.detections(bench.r_series(lift), lift.lift_index, bench.DEFAULT_WINDOW, 5000)
         # max_compensations = 0 in the trial: every slip decision starts a 1.5 s hold-off
         kept, until = [], -1
         for i in offline:

@@ -43,7 +43,7 @@ def _run(args) -> int:
           f"{report.speed_sim_s_per_cpu_s:.1f} per CPU s)")
     print(f"lifts: {report.lifts} ({lab['slipped']} slipped >= 1 mm, {lab['held']} held < 0.2 mm, "
           f"{lab['marginal']} marginal)")
-    print(f"paper defaults (threshold 0.005, window 16, ignore 3 after lift): detection rate "
+    print(f"defaults (threshold 0.005 as the paper, window {bench.DEFAULT_WINDOW}, ignore 3 after lift): detection rate "
           f"{report.detection_rate:.3f}, false-alarm rate {report.false_alarm_rate:.3f}")
     if lat.get("n"):
         print(f"slip onset -> compensation command: median {lat['median']:.0f} ms, p90 {lat['p90']:.0f} ms, "
@@ -59,7 +59,7 @@ def _run(args) -> int:
             lat_ms = "-" if r["latency_ms_median"] is None else f"{r['latency_ms_median']:.0f}"
             cells.append(f"{r['detection_rate']:.2f}/{r['false_alarm_rate']:.2f}/{lat_ms:>4}")
         print(f"  {w:>6} " + " ".join(f"{c:>16}" for c in cells))
-    print("ignore-after-lift rule (threshold 0.005, N = 16): ignored / detection / false alarm / median latency ms")
+    print(f"ignore-after-lift rule (threshold 0.005, N = {bench.DEFAULT_WINDOW}): ignored / detection / false alarm / median latency ms")
     for r in report.ignore_after_lift:
         lat_ms = "-" if r["latency_ms_median"] is None else f"{r['latency_ms_median']:.0f}"
         print(f"  {r['ignore_after_lift']:>2}  {r['detection_rate']:.3f}  {r['false_alarm_rate']:.3f}  {lat_ms:>4}")

@@ -28,6 +28,7 @@ from gripsense.slip.grip import GripCore, pulse_us
 SLIPPED_M, HELD_M, ONSET_M = 1e-3, 2e-4, 1e-4
 THRESHOLDS = (0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.02, 0.05)
 WINDOWS = (4, 8, 16, 32, 64)
+DEFAULT_WINDOW = g.CONFIG_PARAMS["correlation_window"].default
 
 
 @dataclass
@@ -242,7 +243,7 @@ def run(lifts: int = 200, seed: int = 0, progress=None, holdoff_lifts: int = 30)
                    for dd, t, h in zip(det, trials, hit) if h and t.label == "slipped" and t.onset_index is not None]
             row["latency_ms_median"] = float(np.median(lat)) if lat else None
             sweep.append(row)
-            if window == 16 and thr == 0.005:
+            if window == DEFAULT_WINDOW and thr == 0.005:
                 default = (row, lat)
     by_object = {}
     for name in OBJECTS:
@@ -261,10 +262,10 @@ def run(lifts: int = 200, seed: int = 0, progress=None, holdoff_lifts: int = 30)
 
 
 def ignore_rule(trials: list[Lift], series: list[list[int]]) -> list[dict]:
-    """The paper's ignore-after-lift rule at 0.005 and N = 16: what ignoring 0..6 determinants costs and buys."""
+    """The paper's ignore-after-lift rule at 0.005 and the default window: what ignoring 0..6 determinants costs and buys."""
     out = []
     for ignore in (0, 1, 2, 3, 4, 6):
-        det = [[i for i, d in window_determinants(r, t.lift_index, 16, ignore) if d > 5000 and i > t.lift_index]
+        det = [[i for i, d in window_determinants(r, t.lift_index, DEFAULT_WINDOW, ignore) if d > 5000 and i > t.lift_index]
                for r, t in zip(series, trials)]
         slipped = [bool(d) for d, t in zip(det, trials) if t.label == "slipped"]
         held = [bool(d) for d, t in zip(det, trials) if t.label == "held"]

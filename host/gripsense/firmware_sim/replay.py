@@ -216,7 +216,9 @@ def run_simavr(trace: Trace, workdir, telemetry_rate_hz: int = 200) -> dict:
         if m.is_reply:
             if m.seq in pending:
                 out["replies"].append(_reply_dict(pending.pop(m.seq), m.name, f))
-        elif m.name == "event":
+        elif m.name == "event" and f["time_ms"] < n:
+            # The simulation runs a few rounds past the trace to flush its last frames; what the
+            # firmware decides on those held-over samples is not part of the trace.
             out["events"].append(_event_dict(f["time_ms"], f["event_index"], f["kind"], f["detail"], f["value"]))
         elif m.name == "telemetry" and f["time_ms"] < n:
             t = f["time_ms"]

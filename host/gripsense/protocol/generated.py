@@ -6,7 +6,7 @@ from gripsense.protocol.spec import ConfigParamSpec, FieldSpec, MessageSpec
 
 PROTOCOL_MAJOR = 1
 PROTOCOL_MINOR = 0
-SCHEMA_HASH = 0xa76fce45
+SCHEMA_HASH = 0x42b1e2c3
 CRC_NAME = 'CRC-16/XMODEM'
 DEFAULT_BAUD = 1000000
 MAX_PAYLOAD = 112
@@ -128,7 +128,7 @@ class ConfigParam(IntEnum):
 
     CONTACT_THRESHOLD_MN = 1  # stage 1 ends when any sensor reads at least this (paper: 0.4 N)
     SLIP_THRESHOLD_MICRO = 2  # slip when the determinant exceeds this, in millionths (paper: 0.005)
-    CORRELATION_WINDOW = 3  # number of correlation values in the window the FFT runs over (paper: unspecified)
+    CORRELATION_WINDOW = 3  # number of correlation values in the window the FFT runs over (paper: unspecified; 8 detects more slips than 16, with no false alarms, in half the time: gripsense bench emulator)
     COMPENSATION_STEP_CDEG = 4  # servo step of one compensation, centidegrees (paper: 5 deg)
     IGNORE_AFTER_LIFT = 5  # determinants ignored after the lift notification (paper: 3)
     HOLDOFF_AFTER_COMPENSATION_MS = 6  # determinants ignored for this long after a compensation (paper: 1.5 s)
@@ -148,7 +148,7 @@ ENUMS = {'Status': Status, 'GripState': GripState, 'EventKind': EventKind, 'Limi
 CONFIG_PARAMS = {
     'contact_threshold_mn': ConfigParamSpec(1, 'contact_threshold_mn', 400, 50, 5000, 'stage 1 ends when any sensor reads at least this (paper: 0.4 N)'),
     'slip_threshold_micro': ConfigParamSpec(2, 'slip_threshold_micro', 5000, 1, 1000000, 'slip when the determinant exceeds this, in millionths (paper: 0.005)'),
-    'correlation_window': ConfigParamSpec(3, 'correlation_window', 16, 4, 64, 'number of correlation values in the window the FFT runs over (paper: unspecified)'),
+    'correlation_window': ConfigParamSpec(3, 'correlation_window', 8, 4, 64, 'number of correlation values in the window the FFT runs over (paper: unspecified; 8 detects more slips than 16, with no false alarms, in half the time: gripsense bench emulator)'),
     'compensation_step_cdeg': ConfigParamSpec(4, 'compensation_step_cdeg', 500, 50, 2000, 'servo step of one compensation, centidegrees (paper: 5 deg)'),
     'ignore_after_lift': ConfigParamSpec(5, 'ignore_after_lift', 3, 0, 50, 'determinants ignored after the lift notification (paper: 3)'),
     'holdoff_after_compensation_ms': ConfigParamSpec(6, 'holdoff_after_compensation_ms', 1500, 0, 10000, 'determinants ignored for this long after a compensation (paper: 1.5 s)'),
