@@ -43,8 +43,7 @@ class BenchRig:
                               "pick (or run `gripsense pick --sim`)")
         self.cell = cell
         self.T_flange_camera = hand_eye(cell)
-        self.arm = stack.enter_context(open_arm(cell))
-        self.arm.connect()
+        self.arm = stack.enter_context(open_arm(cell))      # connects; stops the arm on the way out
         source = "realsense" + (f":{cell.camera.serial}" if cell.camera.serial else "")
         self._camera = stack.enter_context(open_camera(source))
         self.link = stack.enter_context(GripperLink.open(cell.gripper.port, heartbeat_s=0.5))
@@ -85,9 +84,7 @@ class SimRig:
         self.spec = scenario.spec
         self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad)
         self.T_flange_camera = hand_eye(cell)
-        self.arm = SimulatedLite6.from_cell(cell)
-        self.arm.connect()
-        stack.callback(self.arm.close)
+        self.arm = stack.enter_context(SimulatedLite6.from_cell(cell))
         self.board, self.link = open_sim_board(firmware, scenario, stack)
         self.clock = SimClock(self.arm, self.board, self.link)
         self.world = None
