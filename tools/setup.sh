@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 # libusb for pyrealsense2; the AVR toolchain, Arduino core and simavr for the firmware build and
 # hardware-in-the-loop tests; clang for the native core's sanitizers and fuzzing.
 APT_PACKAGES=(python3-venv libusb-1.0-0 gcc-avr avr-libc binutils-avr arduino-core-avr
-              simavr libsimavr-dev libelf-dev pkg-config clang libclang-rt-dev make)
+              simavr libsimavr-dev libelf-dev pkg-config clang libclang-rt-dev make libjemalloc2)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
