@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # libusb for pyrealsense2; the AVR toolchain, Arduino core and simavr for the firmware build and
-# hardware-in-the-loop tests; clang for the native core's sanitizers and fuzzing.
+# hardware-in-the-loop tests; clang for the native core's sanitizers and fuzzing; jemalloc for CPU
+# training and the grasp bench (grasp README, Allocator).
 APT_PACKAGES=(python3-venv libusb-1.0-0 gcc-avr avr-libc binutils-avr arduino-core-avr
               simavr libsimavr-dev libelf-dev pkg-config clang libclang-rt-dev make libjemalloc2)
 
