@@ -33,7 +33,7 @@ def test_limits_hold_and_the_grip_is_never_released_unasked(rows, commands, max_
             assert reply.name in ("ack", "nak")
             opened |= name == "grip_open"
             if name == "config_reset":
-                core.config.update(max_servo_angle_cdeg=max_angle)   # keep the limit under test
+                core.config.update(max_servo_angle_cdeg=max_angle, max_compensations=max_comp)   # keep the limits under test
         state_before = core.state
         res = core.step(adc[t % len(adc)])
         indices += [e.index for e in res.events]
