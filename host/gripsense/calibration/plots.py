@@ -14,6 +14,14 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def plot_fsr(calibration, path: str | Path) -> Path:
     """One panel per sensor: samples, both fitted models, and the firmware table (force against counts)."""
     from gripsense.slip.calibration import adc_to_mn
@@ -39,11 +47,7 @@ def plot_fsr(calibration, path: str | Path) -> Path:
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_hand_eye(result, path: str | Path) -> Path:
@@ -61,11 +65,7 @@ def plot_hand_eye(result, path: str | Path) -> Path:
     for ax in (a, b):
         ax.tick_params(axis="x", rotation=30, labelsize=8)
     fig.suptitle(f"hand-eye: {result.captures_used} captures, chosen {result.method}")
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
 
 
 def plot_servo(calibration, path: str | Path) -> Path:
@@ -81,8 +81,4 @@ def plot_servo(calibration, path: str | Path) -> Path:
     ax.set_xlabel("pulse width (µs)")
     ax.set_ylabel("jaw gap (mm)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)

@@ -56,6 +56,40 @@ def _encode_fields(name: str, fields: dict) -> dict:
     return out
 
 
+class _Expected:
+    """The `expected` block of a vector, collected sample by sample (record and replay share it)."""
+
+    def __init__(self, core: GripCore):
+        self.core = core
+        self.replies: list[dict] = []
+        self.events: list[dict] = [e.to_dict() for e in core.take_events()]
+        self.dets: list[list] = []
+        self.servo: list[list] = []
+        self.states: list[list] = []
+        self._angle, self._state = None, core.state
+
+    def reply(self, t: int, reply) -> None:
+        self.replies.append({"t": t, **reply.to_dict()})
+
+    def sample(self, t: int, res) -> None:
+        self.events.extend(e.to_dict() for e in res.events)
+        if res.determinant is not None:
+            self.dets.append([t, res.determinant])
+        if res.servo_cdeg != self._angle:
+            self.servo.append([t, res.servo_cdeg, pulse_us(res.servo_cdeg)])
+            self._angle = res.servo_cdeg
+        if self.core.state != self._state:
+            self.states.append([t, self.core.state.name.lower()])
+            self._state = self.core.state
+
+    def block(self) -> dict:
+        core = self.core
+        return {"replies": self.replies, "events": self.events, "determinants": self.dets, "servo": self.servo,
+                "states": self.states,
+                "final": {"state": core.state.name.lower(), "angle_cdeg": core.angle,
+                          "compensations": core.compensations}}
+
+
 def record(sc: Scenario) -> dict:
     """Run the scenario and return its vector (inputs and expected outputs)."""
     config = dict(DEFAULT_CONFIG)
@@ -68,10 +102,9 @@ def record(sc: Scenario) -> dict:
         sensors = SensorChain(seed=sc.seed + 1)
     first_event: dict[str, int] = {}
     pending = list(sc.steps)
-    adc_rows, commands, replies, events, dets, servo, states = [], [], [], [], [], [], []
-    events.extend(e.to_dict() for e in core.take_events())
+    adc_rows, commands = [], []
+    expected = _Expected(core)
     pulse = None
-    last_angle, last_state = None, core.state
     for t in range(sc.samples):
         for st in list(pending):
             due = st.at if st.at is not None else (first_event[st.after] + st.delay if st.after in first_event else None)
@@ -80,7 +113,7 @@ def record(sc: Scenario) -> dict:
                 commands.append({"t": t, "name": st.name, "fields": st.fields})
                 core.note_host_frame()
                 reply = core.handle(st.name, _encode_fields(st.name, st.fields))
-                replies.append({"t": t, **reply.to_dict()})
+                expected.reply(t, reply)
                 if st.name == "grip_lift" and reply.name == "ack" and world is not None:
                     world.start_lift()
         if world is not None:
@@ -91,26 +124,15 @@ def record(sc: Scenario) -> dict:
         adc_rows.append(adc)
         res = core.step(adc)
         for e in res.events:
-            events.append(e.to_dict())
             first_event.setdefault(e.kind.name.lower(), t)
-        if res.determinant is not None:
-            dets.append([t, res.determinant])
-        if res.servo_cdeg != last_angle:
-            servo.append([t, res.servo_cdeg, pulse_us(res.servo_cdeg)])
-            last_angle = res.servo_cdeg
-        if core.state != last_state:
-            states.append([t, core.state.name.lower()])
-            last_state = core.state
+        expected.sample(t, res)
         pulse = None if res.servo_cdeg is None else pulse_us(res.servo_cdeg)
     return {
         "format": FORMAT, "name": sc.name, "description": sc.description,
         "schema_hash": f"{g.SCHEMA_HASH:08x}", "config": config,
         "calibration": [c.to_dict() for c in calibration], "pressure_sensor": True,
         "adc": adc_rows, "commands": commands,
-        "expected": {"replies": replies, "events": events, "determinants": dets, "servo": servo,
-                     "states": states,
-                     "final": {"state": core.state.name.lower(), "angle_cdeg": core.angle,
-                               "compensations": core.compensations}},
+        "expected": expected.block(),
         **({"physics": {"object": sc.object, "mu": sc.mu, "mass_kg": sc.mass_kg, "seed": sc.seed,
                         "world_final": _world_summary(world)}} if world is not None else {}),
     }
@@ -127,29 +149,16 @@ def replay(vector: dict) -> dict:
     """Run a stored vector's inputs through the Python reference; the `expected` block it produces."""
     cal = [FsrCalibration(tuple(c["adc_counts"]), tuple(c["force_mn"])) for c in vector["calibration"]]
     core = GripCore(config=dict(vector["config"]), calibration=cal, pressure_sensor=vector["pressure_sensor"])
-    replies, events, dets, servo, states = [], [e.to_dict() for e in core.take_events()], [], [], []
+    expected = _Expected(core)
     by_t: dict[int, list[dict]] = {}
     for c in vector["commands"]:
         by_t.setdefault(c["t"], []).append(c)
-    last_angle, last_state = None, core.state
     for t, adc in enumerate(vector["adc"]):
         for c in by_t.get(t, []):
             core.note_host_frame()
-            reply = core.handle(c["name"], _encode_fields(c["name"], c["fields"]))
-            replies.append({"t": t, **reply.to_dict()})
-        res = core.step(adc)
-        events.extend(e.to_dict() for e in res.events)
-        if res.determinant is not None:
-            dets.append([t, res.determinant])
-        if res.servo_cdeg != last_angle:
-            servo.append([t, res.servo_cdeg, pulse_us(res.servo_cdeg)])
-            last_angle = res.servo_cdeg
-        if core.state != last_state:
-            states.append([t, core.state.name.lower()])
-            last_state = core.state
-    return {"replies": replies, "events": events, "determinants": dets, "servo": servo, "states": states,
-            "final": {"state": core.state.name.lower(), "angle_cdeg": core.angle,
-                      "compensations": core.compensations}}
+            expected.reply(t, core.handle(c["name"], _encode_fields(c["name"], c["fields"])))
+        expected.sample(t, core.step(adc))
+    return expected.block()
 
 
 # -- the scenarios ------------------------------------------------------------------------------
