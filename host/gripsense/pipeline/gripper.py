@@ -27,6 +27,7 @@ class GripperSession:
         self.link, self.clock = link, clock
         self.events: list[dict] = []
         self.samples: list[tuple[float, TelemetrySample]] = []
+        self._phases: list[str] = []     # the trace phase of each sample (slip analyze's names)
         self._lock = threading.Lock()
         self._t0_ms: int | None = None
         self._unsubscribe = link.subscribe(self._on_message)
@@ -46,6 +47,7 @@ class GripperSession:
         with self._lock:
             if msg.name == "telemetry":
                 self.samples.append((self._seconds(msg["time_ms"]), TelemetrySample.from_message(msg)))
+                self._phases.append(phase_name(msg["state"]))
             elif msg.name == "event":
                 f = msg.fields
                 self.events.append({"t_s": self._seconds(f["time_ms"]),
@@ -110,12 +112,11 @@ class GripperSession:
     def trace(self) -> Trace:
         """The telemetry as a force trace in the format `gripsense slip analyze` reads."""
         with self._lock:
-            samples = list(self.samples)
+            samples = list(zip(self.samples, self._phases))
             lifts = [e["t_s"] for e in self.events if e["kind"] == "lifted"]
         trace = Trace([], [], [])
         pending = list(lifts)
-        for t, s in samples:
-            phase = phase_name(g.GripState[s.state.upper()]) if s.state.upper() in g.GripState.__members__ else s.state
+        for (t, s), phase in samples:
             if pending and t >= pending[0]:
                 phase = "lift"
                 pending.pop(0)

@@ -193,7 +193,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
         result.events = list(session.events)     # kept for the report even when a fault ends the run
     placed = report.outcome == "placed"
     carried = result.events[marks["seal"]:marks["place"]] if marks["place"] is not None else []
-    reasons = _failure(report.outcome, result, p.tool, rig.outcome() if rig.simulated else {}, carried)
+    reasons = _failure(report.outcome, result, p.tool, rig.outcome(), carried)
     if p.tool == "parallel" and placed and session.lost_while_carrying(cell.thresholds.contact_threshold_n):
         reasons.append("the forces vanished while carrying: the object left the jaws")
     result.success = placed and not reasons
