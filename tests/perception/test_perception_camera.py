@@ -118,6 +118,9 @@ def test_bad_files_and_sources_give_clear_errors(tmp_path):
         open_camera("webcam")
     with pytest.raises(InputError, match="does not exist"):
         RealSenseCamera(bag=tmp_path / "none.bag")
+    (tmp_path / "junk.bag").write_text("not a recording")
+    with pytest.raises(InputError, match="cannot play RealSense recording .*junk.bag"):
+        RealSenseCamera(bag=tmp_path / "junk.bag")
 
 
 def test_live_realsense_without_a_camera_is_a_hardware_error():
@@ -150,15 +153,15 @@ def test_realsense_recording_plays_back_through_the_sdk(tmp_path):
         with pytest.raises(InputError, match="no more frames"):
             for _ in range(len(frames) + 1):
                 played.append(rs_cam.capture())
-    # librealsense's frame syncer may drop the first frame set of a playback and the last
-    # (which it pairs with the previous colour); every frame that comes out must be one
-    # recorded frame, colour and depth together, exactly, and in order.
-    assert len(frames) - 2 <= len(played) <= len(frames)
-    index = [next(k for k, f in enumerate(frames) if np.array_equal(g.color_rgb, f.color_rgb)) for g in played]
-    assert index == sorted(set(index))
-    for k, got in zip(index, played):
-        assert got.intrinsics == frames[k].intrinsics
-        assert np.allclose(got.depth_m, frames[k].depth_m, atol=1e-6)
+    # Every recorded frame comes out once, colour and depth together, exactly, and in order.
+    assert len(played) == len(frames)
+    for want, got in zip(frames, played):
+        assert np.array_equal(got.color_rgb, want.color_rgb)
+        assert got.intrinsics == want.intrinsics
+        assert np.allclose(got.depth_m, want.depth_m, atol=1e-6)
+    with RealSenseCamera(bag=path, loop=True) as looped:
+        again = [looped.capture() for _ in range(len(frames) + 2)]
+    assert [np.array_equal(g.color_rgb, frames[k % len(frames)].color_rgb) for k, g in enumerate(again)] == [True] * 8
     with RealSenseCamera(bag=path, filters=RealSenseFilters(hole_filling=1)) as filled:
         assert (filled.capture().depth_m == 0).sum() < (frames[0].depth_m == 0).sum()
     with RealSenseCamera(bag=path, filters=RealSenseFilters(decimation=2)) as small:

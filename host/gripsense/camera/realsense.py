@@ -7,7 +7,6 @@ librealsense's post-processing filters. pyrealsense2 is imported only when a cam
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import numpy as np
 
 from gripsense.camera.base import Camera
 from gripsense.camera.frame import Frame, Intrinsics
+from gripsense.camera.recording_reader import RecordingReader
 from gripsense.errors import HardwareError, InputError
 
 
@@ -59,46 +59,45 @@ class RealSenseCamera(Camera):
         self.filters = filters
         self._timeout_ms = int(timeout_s * 1000)
         self._bag = bag
-        self._pipeline = rs.pipeline()
-        config = rs.config()
+        self._recording = None
+        self._pipeline = None
         if bag is not None:
             path = Path(bag)
             if not path.is_file():
                 raise InputError(f"RealSense recording {path} does not exist: give the path of a .bag file")
-            config.enable_device_from_file(str(path), repeat_playback=loop)
+            self._recording = RecordingReader(rs, path)
+            self._started = True
+            device = self._recording.device
+            colour_profile, depth_profile = self._recording.colour_profile, self._recording.depth_profile
         else:
             # Asking the context first answers "no camera" at once; pipeline.start would
             # spend seconds searching before saying the same.
             if len(rs.context().query_devices()) == 0:
                 raise HardwareError("no RealSense camera connected: plug the D435i into a USB 3 port "
                                     "(or use a recording or the synthetic camera)")
+            self._pipeline = rs.pipeline()
+            config = rs.config()
             if serial:
                 config.enable_device(serial)
             config.enable_stream(rs.stream.depth, width, height, rs.format.z16, fps)
             config.enable_stream(rs.stream.color, width, height, rs.format.rgb8, fps)
-        try:
-            profile = self._pipeline.start(config)
-        except RuntimeError as exc:
-            raise self._start_error(exc, bag, serial) from None
-        self._started = True
-        device = profile.get_device()
-        self._playback = None
-        self._last_recorded = None
-        fps = profile.get_stream(rs.stream.color).fps()
-        self._half_period_ms = 500.0 / fps if fps else 16.7
-        if bag is not None:
-            # Every recorded frame, in order, however slowly we consume them.
-            self._playback = device.as_playback()
-            self._playback.set_real_time(False)
+            try:
+                profile = self._pipeline.start(config)
+            except RuntimeError as exc:
+                raise self._start_error(exc, serial) from None
+            self._started = True
+            device = profile.get_device()
+            colour_profile = profile.get_stream(rs.stream.color).as_video_stream_profile()
+            depth_profile = profile.get_stream(rs.stream.depth).as_video_stream_profile()
+        self._loop = loop
         self.depth_scale_m = float(device.first_depth_sensor().get_depth_scale())
-        colour = profile.get_stream(rs.stream.color).as_video_stream_profile().get_intrinsics()
+        colour = colour_profile.get_intrinsics()
         self._intrinsics = Intrinsics(colour.width, colour.height, colour.fx, colour.fy,
                                       colour.ppx, colour.ppy, tuple(float(c) for c in colour.coeffs))
         self._align = rs.align(rs.stream.color)
-        depth_profile = profile.get_stream(rs.stream.depth).as_video_stream_profile()
         d = depth_profile.get_intrinsics()
         try:
-            ext = depth_profile.get_extrinsics_to(profile.get_stream(rs.stream.color))
+            ext = depth_profile.get_extrinsics_to(colour_profile)
             same_view = (np.allclose(ext.rotation, np.eye(3).ravel()) and np.allclose(ext.translation, 0)
                          and (d.width, d.height, d.fx, d.fy, d.ppx, d.ppy) ==
                          (colour.width, colour.height, colour.fx, colour.fy, colour.ppx, colour.ppy))
@@ -123,10 +122,8 @@ class RealSenseCamera(Camera):
             self._decimate.set_option(rs.option.filter_magnitude, filters.decimation)
 
     @staticmethod
-    def _start_error(exc: RuntimeError, bag, serial) -> Exception:
+    def _start_error(exc: RuntimeError, serial) -> Exception:
         text = str(exc)
-        if bag is not None:
-            return InputError(f"cannot play RealSense recording {bag} ({text}): record it with colour and depth streams")
         if "No device connected" in text:
             return HardwareError("no RealSense camera connected: plug the D435i into a USB 3 port "
                                  "(or use a recording or the synthetic camera)")
@@ -141,7 +138,7 @@ class RealSenseCamera(Camera):
 
     def capture(self) -> Frame:
         rs = self._rs
-        if self._playback is not None:
+        if self._recording is not None:
             frames = self._next_recorded()
         else:
             try:
@@ -172,26 +169,21 @@ class RealSenseCamera(Camera):
         return Frame(colour_rgb, depth_m, intr, timestamp_s=frames.get_timestamp() / 1000.0)
 
     def _next_recorded(self):
-        # A finished recording stops its playback; poll so that the end is reported at once
-        # instead of after the frame timeout.
-        deadline = time.monotonic() + self._timeout_ms / 1000
-        while True:
-            ok, frames = self._pipeline.try_wait_for_frames(50)
-            # At the end the syncer can hand out the last frame set once more, or pair the
-            # last depth with the previous colour: skip repeats and pairs more than half a
-            # frame apart.
-            if ok and frames.get_frame_number() != self._last_recorded:
-                self._last_recorded = frames.get_frame_number()
-                depth, colour = frames.get_depth_frame(), frames.get_color_frame()
-                if depth and colour and abs(depth.get_timestamp() - colour.get_timestamp()) <= self._half_period_ms:
-                    return frames
-            stopped = self._playback.current_status() == self._rs.playback_status.stopped
-            if stopped or time.monotonic() > deadline:
-                raise InputError(f"RealSense recording {self._bag} has no more frames")
+        frames = self._recording.next_frameset(self._timeout_ms / 1000)
+        if frames is None and self._loop:
+            self._recording.close()
+            self._recording = RecordingReader(self._rs, self._bag)
+            frames = self._recording.next_frameset(self._timeout_ms / 1000)
+        if frames is None:
+            raise InputError(f"RealSense recording {self._bag} has no more frames")
+        return frames
 
     def close(self) -> None:
         if getattr(self, "_started", False):
             self._started = False
+            if self._recording is not None:
+                self._recording.close()
+                return
             try:
                 self._pipeline.stop()
             except RuntimeError:
