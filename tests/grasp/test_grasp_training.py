@@ -154,3 +154,41 @@ def test_init_continues_from_a_checkpoint_and_refuses_another_network(trained, s
     with pytest.raises(ConfigError, match="differs"):
         train(TrainConfig(architecture="pointnet2", epochs=1, init=str(out / "model.pt"), **TINY), *split,
               progress=lambda s: None)
+
+
+def test_yaw_jitter_turns_each_cloud_and_its_label_together(split):
+    from gripsense.grasp.annotate import closing_yaw
+    from gripsense.grasp.dataset import normalise
+    from gripsense.grasp.rotations import symmetric_error_deg
+    from gripsense.grasp.train import _yaw_jittered
+
+    data = split[0].subset(np.arange(6))
+    data.yaw_order[:2] = 0   # as if round: the rule's base-frame yaw stays
+    points = torch.from_numpy(normalise(data.points)[0])
+    equivalents = torch.from_numpy(data.equivalents()).float()
+    turned, turned_eq = _yaw_jittered(points, equivalents, torch.from_numpy(data.yaw_order != 0),
+                                      torch.Generator().manual_seed(0))
+    def distances(x):
+        x = x.double()
+        return ((x[:, :, None] - x[:, None]) ** 2).sum(-1)
+    assert torch.allclose(distances(turned), distances(points), atol=1e-5)
+    assert torch.allclose(turned[..., 2], points[..., 2])
+    for i in range(len(data)):
+        p, t = points[i].double().numpy(), turned[i].double().numpy()
+        theta = np.arctan2((p[:, 0] * t[:, 1] - p[:, 1] * t[:, 0]).sum(), (p[:, :2] * t[:, :2]).sum())
+        label = turned_eq[i, 0].double().numpy()
+        if data.yaw_order[i] == 0:
+            assert abs(theta) < 1e-6 and np.allclose(label, data.quaternion[i], atol=1e-6)
+            continue
+        assert abs(theta) > 1e-3
+        moved = data.rotated(np.degrees(theta)).quaternion[i]
+        assert symmetric_error_deg(label, moved, data.yaw_order[i])[0] < 1e-3
+        assert abs(np.cos(2 * (closing_yaw(label) - closing_yaw(data.quaternion[i]) - theta))) > 1 - 1e-6
+
+
+def test_yaw_jitter_trains_and_needs_the_symmetric_loss(split):
+    r = train(TrainConfig(architecture="pointnet2", symmetric=True, yaw_jitter=True, epochs=1, **TINY), *split,
+              progress=lambda s: None)
+    assert np.isfinite(r.history[0]["train_loss"])
+    with pytest.raises(InputError, match="--symmetric"):
+        train(TrainConfig(architecture="pointnet", yaw_jitter=True, epochs=1, **TINY), *split, progress=lambda s: None)

@@ -110,6 +110,8 @@ def _setup_train(p):
     p.add_argument("--loss", default="geodesic", choices=["euclidean", "geodesic"])
     p.add_argument("--variant", default="B", choices=["A", "B"], help="A: random signs, B: real part >= 0")
     p.add_argument("--symmetric", action="store_true", help="loss to the nearest equivalent grasp (jaw flip)")
+    p.add_argument("--yaw-jitter", action="store_true",
+                   help="turn each sample by a fresh random yaw every step, its label with it (needs --symmetric)")
     p.add_argument("--init", default=None, metavar="CHECKPOINT",
                    help="start from this checkpoint's weights (same network): continue or fine-tune")
     _add_training(p)
@@ -120,7 +122,7 @@ def _run_train(args):
     from gripsense.grasp.train import train
     _, train_set, test_set = _split(args)
     config = _train_config(args, architecture=args.arch, head=args.head, loss=args.loss, variant=args.variant,
-                           symmetric=args.symmetric, init=args.init)
+                           symmetric=args.symmetric, yaw_jitter=args.yaw_jitter, init=args.init)
     result = train(config, train_set, test_set, out_dir=args.out, progress=lambda s: print(s, file=sys.stderr))
     if result.errors is not None:
         e = result.errors

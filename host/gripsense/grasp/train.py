@@ -34,6 +34,7 @@ class TrainConfig:
     head: str = "quat"
     loss: str = "geodesic"
     symmetric: bool = False       # loss to the nearest equivalent grasp (beyond the paper)
+    yaw_jitter: bool = False      # each step turns every sample by a fresh random yaw (needs symmetric)
     variant: str = "B"            # "A": random sign (Q-PointNet), "B": eq. 3
     epochs: int = 500
     batch_size: int = 45
@@ -62,6 +63,9 @@ class TrainConfig:
             raise InputError("epochs must be >= 1 and batch size >= 2 (batch norm needs two samples)")
         if not self.width > 0:
             raise InputError(f"width must be positive, got {self.width}")
+        if self.yaw_jitter and not self.symmetric:
+            raise InputError("yaw jitter turns each label with its cloud, which only the symmetric loss follows: "
+                             "add --symmetric")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -116,6 +120,25 @@ def compute_plans(network, points, chunk: int = _PLAN_CHUNK):
         groups = [torch.cat([c[level][1][s] for c in chunks]).int() for s in range(len(chunks[0][level][1]))]
         plans.append((centres, groups))
     return plans
+
+
+def _yaw_jittered(points, equivalents, turns, generator):
+    """A batch turned about base z by one random yaw per sample, with the labels that turn with
+    it. Continuously symmetric objects (`turns` False) keep their label: the annotation rule
+    gives them one base-frame yaw whatever their cloud's. Turning about z keeps every pairwise
+    distance and the centroid, so the cached sampling plan stays valid."""
+    import torch
+
+    from gripsense.grasp.losses import quat_multiply
+
+    theta = torch.rand(len(points), generator=generator).to(points.device) * (2 * math.pi)
+    theta = torch.where(turns, theta, torch.zeros_like(theta))
+    c, s = torch.cos(theta), torch.sin(theta)
+    x, y = points[..., 0], points[..., 1]
+    turned = torch.stack([c[:, None] * x - s[:, None] * y, s[:, None] * x + c[:, None] * y, points[..., 2]], -1)
+    half = theta / 2
+    about_z = torch.stack([torch.cos(half), torch.zeros_like(half), torch.zeros_like(half), torch.sin(half)], -1)
+    return turned, quat_multiply(about_z[:, None, :], equivalents)
 
 
 def _plan_rows(plans, rows):
@@ -179,6 +202,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
     points = torch.from_numpy(normalise(train_set.points)[0]).to(device)
     targets = torch.from_numpy(train_set.targets(config.variant, config.seed)).float().to(device)
     equivalents = torch.from_numpy(train_set.equivalents()).float().to(device) if config.symmetric else None
+    turns = torch.from_numpy(train_set.yaw_order != 0).to(device)
     plans = compute_plans(network, points)
     if test_set is not None and len(test_set):
         test_points = torch.from_numpy(normalise(test_set.points)[0]).to(device)
@@ -207,10 +231,13 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
             if len(rows) < 2:   # batch norm cannot train on a single sample
                 continue
             rows = rows.to(device)
+            batch_points = points[rows]
+            batch_equivalents = equivalents[rows] if equivalents is not None else None
+            if config.yaw_jitter:
+                batch_points, batch_equivalents = _yaw_jittered(batch_points, batch_equivalents, turns[rows], generator)
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
-                output = trainer(points[rows], _plan_rows(plans, rows) if plans else None)
-            loss = grasp_loss(output.float(), targets[rows], config.loss, config.head,
-                              equivalents[rows] if equivalents is not None else None)
+                output = trainer(batch_points, _plan_rows(plans, rows) if plans else None)
+            loss = grasp_loss(output.float(), targets[rows], config.loss, config.head, batch_equivalents)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
