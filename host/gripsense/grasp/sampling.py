@@ -69,19 +69,28 @@ def _fps_table_numpy(table: np.ndarray, npoint: int, start: np.ndarray) -> np.nd
 
 
 def _fps_rows_numpy(xyz: np.ndarray, npoint: int, start: np.ndarray) -> np.ndarray:
-    batch, n, _ = xyz.shape
-    rows = np.arange(batch)
-    out = np.empty((batch, npoint), dtype=np.int64)
-    delta = np.empty_like(xyz)
-    step = np.empty((batch, n), dtype=xyz.dtype)
-    nearest = np.full((batch, n), np.inf, dtype=xyz.dtype)
-    farthest = start.astype(np.int64)
+    return np.stack([_fps_cloud_numpy(cloud, npoint, int(first)) for cloud, first in zip(xyz, start)])
+
+
+def _fps_cloud_numpy(cloud: np.ndarray, npoint: int, first: int) -> np.ndarray:
+    # One cloud, one coordinate plane at a time into preallocated buffers: each step is a
+    # handful of contiguous 1-D operations, with no fancy indexing or einsum to dispatch.
+    planes = [np.ascontiguousarray(cloud[:, k]) for k in range(3)]
+    out = np.empty(npoint, dtype=np.int64)
+    nearest = np.full(len(cloud), np.inf, dtype=cloud.dtype)
+    step, delta = np.empty_like(nearest), np.empty_like(nearest)
+    farthest = first
     for k in range(npoint):
-        out[:, k] = farthest
-        np.subtract(xyz, xyz[rows, farthest][:, None, :], out=delta)
-        np.einsum("bnk,bnk->bn", delta, delta, out=step)
+        out[k] = farthest
+        centre = cloud[farthest]
+        np.subtract(planes[0], centre[0], out=step)
+        np.multiply(step, step, out=step)
+        for axis in (1, 2):
+            np.subtract(planes[axis], centre[axis], out=delta)
+            np.multiply(delta, delta, out=delta)
+            np.add(step, delta, out=step)
         np.minimum(nearest, step, out=nearest)
-        farthest = nearest.argmax(1)
+        farthest = int(nearest.argmax())
     return out
 
 
