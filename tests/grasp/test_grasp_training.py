@@ -192,3 +192,30 @@ def test_yaw_jitter_trains_and_needs_the_symmetric_loss(split):
     assert np.isfinite(r.history[0]["train_loss"])
     with pytest.raises(InputError, match="--symmetric"):
         train(TrainConfig(architecture="pointnet", yaw_jitter=True, epochs=1, **TINY), *split, progress=lambda s: None)
+
+
+def test_footprint_frame_turns_the_grasp_with_the_cloud(split):
+    from gripsense.grasp.dataset import normalise
+    from gripsense.grasp.footprint import footprint_yaw, turn_points
+    from gripsense.grasp.losses import geodesic_angle, quat_multiply
+    from gripsense.grasp.models import ModelConfig, build_model
+
+    torch.manual_seed(0)
+    points = torch.from_numpy(normalise(split[1].points[:8])[0])
+    yaw = footprint_yaw(points)
+    # A turn that keeps every footprint axis inside (-90°, 90°], so the frame turns with it.
+    turn = 0.5 * (torch.pi / 2 - yaw.abs()).min()
+    assert turn > 0.01
+    for head in ("quat", "6d"):
+        from gripsense.grasp.losses import output_to_quaternion
+        net = build_model(ModelConfig("pointnet2", head, points.shape[1], 0.125, input_frame="footprint")).eval()
+        base = build_model(ModelConfig("pointnet2", head, points.shape[1], 0.125)).eval()
+        base.load_state_dict(net.state_dict())
+        with torch.no_grad():
+            q = output_to_quaternion(net(points), head)
+            q_turned = output_to_quaternion(net(turn_points(points, torch.full((8,), float(turn)))), head)
+            q_base_turned = output_to_quaternion(base(turn_points(points, torch.full((8,), float(turn)))), head)
+        about_z = torch.tensor([float(torch.cos(turn / 2)), 0.0, 0.0, float(torch.sin(turn / 2))])
+        # Equivariant: the grasp turns with the cloud, which the base-frame network does not do.
+        assert geodesic_angle(q_turned, quat_multiply(about_z, q)).max() < 1e-3
+        assert geodesic_angle(q_base_turned, quat_multiply(about_z, q)).max() > 1e-2

@@ -112,6 +112,8 @@ def _setup_train(p):
     p.add_argument("--symmetric", action="store_true", help="loss to the nearest equivalent grasp (jaw flip)")
     p.add_argument("--yaw-jitter", action="store_true",
                    help="turn each sample by a fresh random yaw every step, its label with it (needs --symmetric)")
+    p.add_argument("--input-frame", default="base", choices=["base", "footprint"],
+                   help="footprint: the network sees each cloud turned onto its footprint's principal axes")
     p.add_argument("--init", default=None, metavar="CHECKPOINT",
                    help="start from this checkpoint's weights (same network): continue or fine-tune")
     _add_training(p)
@@ -122,7 +124,8 @@ def _run_train(args):
     from gripsense.grasp.train import train
     _, train_set, test_set = _split(args)
     config = _train_config(args, architecture=args.arch, head=args.head, loss=args.loss, variant=args.variant,
-                           symmetric=args.symmetric, yaw_jitter=args.yaw_jitter, init=args.init)
+                           symmetric=args.symmetric, yaw_jitter=args.yaw_jitter,
+                           input_frame=args.input_frame, init=args.init)
     result = train(config, train_set, test_set, out_dir=args.out, progress=lambda s: print(s, file=sys.stderr))
     if result.errors is not None:
         e = result.errors

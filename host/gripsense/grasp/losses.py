@@ -71,16 +71,31 @@ def geodesic_angle(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return 2.0 * torch.atan2(vector, r[..., 0].abs())
 
 
+def approach_axis(q: torch.Tensor) -> torch.Tensor:
+    """(..., 3) TCP z axis (the approach) in the base frame of (..., 4) quaternions of any norm."""
+    w, x, y, z = F.normalize(q, dim=-1, eps=1e-8).unbind(-1)
+    return torch.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
+
+
+def approach_angle(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Angle in radians between the approach axes, as atan2 for a bounded gradient."""
+    a, b = approach_axis(pred), approach_axis(target)
+    sine = torch.sqrt((torch.cross(a, b, dim=-1) ** 2).sum(-1) + _NORM_FLOOR)
+    return torch.atan2(sine, (a * b).sum(-1))
+
+
 def euclidean_distance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """Eq. 1: ||q_gt - q_pred||_2 per sample (sign-sensitive, as the paper's baseline)."""
     return torch.sqrt(((target - pred) ** 2).sum(-1) + _NORM_FLOOR)
 
 
 def grasp_loss(output: torch.Tensor, target: torch.Tensor, loss: str, head: str = "quat",
-               equivalents: torch.Tensor | None = None) -> torch.Tensor:
+               equivalents: torch.Tensor | None = None, yaw_free: torch.Tensor | None = None) -> torch.Tensor:
     """Mean loss over the batch. target (B, 4); with `equivalents` (B, K, 4) the loss is the
     smallest over the equivalent grasps (jaw flip, object symmetry), and for Euclidean also over
-    their signs: the symmetric-aware option beyond the paper."""
+    their signs: the symmetric-aware option beyond the paper. Samples marked `yaw_free` (B,)
+    (round objects, with the symmetric loss) are compared by approach axis only, as the
+    symmetric-aware test error compares them."""
     q = output_to_quaternion(output, head)
     distance = geodesic_angle if loss == "geodesic" else euclidean_distance
     if loss not in LOSSES:
@@ -88,5 +103,10 @@ def grasp_loss(output: torch.Tensor, target: torch.Tensor, loss: str, head: str 
     if equivalents is None:
         return distance(q, target).mean()
     candidates = equivalents if loss == "geodesic" else torch.cat([equivalents, -equivalents], 1)
-    per = distance(q.unsqueeze(1), candidates)
-    return per.min(1).values.mean()
+    per = distance(q.unsqueeze(1), candidates).min(1).values
+    if yaw_free is not None:
+        axis = approach_angle(q, target)
+        if loss == "euclidean":   # the chord between unit approach axes, as eq. 1 is a chord
+            axis = 2.0 * torch.sin(0.5 * axis)
+        per = torch.where(yaw_free, axis, per)
+    return per.mean()

@@ -19,6 +19,20 @@ from gripsense.grasp.sampling import ball_query, farthest_point_sample, gather_p
 
 ARCHITECTURES = ("pointnet", "pointnet2", "pointnet2-msg")
 HEADS = {"quat": 4, "6d": 6}
+INPUT_FRAMES = ("base", "footprint")
+
+
+def _in_input_frame(forward):
+    # The network proper sees the cloud in its configured input frame; callers always get the
+    # output in the base frame.
+    def wrapped(self, xyz, plan=None):
+        if self.config.input_frame != "footprint":
+            return forward(self, xyz, plan)
+        from gripsense.grasp.footprint import footprint_yaw, turn_output, turn_points
+
+        yaw = footprint_yaw(xyz.detach())
+        return turn_output(forward(self, turn_points(xyz, -yaw), plan), yaw, self.config.head)
+    return wrapped
 
 
 @dataclass
@@ -30,6 +44,7 @@ class ModelConfig:
     num_points: int = 1024
     width: float = 1.0          # multiplies every layer's channel count (1.0 = the paper's sizes)
     dropout: float = 0.4
+    input_frame: str = "base"   # "footprint": see the cloud turned onto its principal axes (footprint.py)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -87,6 +102,7 @@ class PointNet(nn.Module):
     def sampling_plan(self, xyz: torch.Tensor) -> list:
         return []
 
+    @_in_input_frame
     def forward(self, xyz: torch.Tensor, plan: list | None = None) -> torch.Tensor:
         return self.head(self.features(xyz).amax(1))
 
@@ -177,6 +193,7 @@ class PointNet2(nn.Module):
             xyz = gather_points(xyz, plan[0])
         return plans
 
+    @_in_input_frame
     def forward(self, xyz: torch.Tensor, plan: list | None = None) -> torch.Tensor:
         if plan is None:
             plan = self.sampling_plan(xyz)
@@ -193,6 +210,8 @@ def build_model(config: ModelConfig) -> nn.Module:
         raise ValueError(f"unknown architecture {config.architecture!r}: choose one of {', '.join(ARCHITECTURES)}")
     if config.head not in HEADS:
         raise ValueError(f"unknown head {config.head!r}: choose one of {', '.join(HEADS)}")
+    if config.input_frame not in INPUT_FRAMES:
+        raise ValueError(f"unknown input frame {config.input_frame!r}: choose one of {', '.join(INPUT_FRAMES)}")
     return PointNet(config) if config.architecture == "pointnet" else PointNet2(config)
 
 

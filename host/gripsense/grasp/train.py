@@ -12,14 +12,14 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass, asdict, field
+from dataclasses import dataclass, asdict, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from gripsense.errors import ConfigError, InputError
-from gripsense.grasp.models import ARCHITECTURES, HEADS, ModelConfig
+from gripsense.grasp.models import ARCHITECTURES, HEADS, INPUT_FRAMES, ModelConfig
 from gripsense.grasp.losses import LOSSES
 
 _PLAN_CHUNK = 8   # 8 x 1024 x 1024 distances: the table path of the sampler
@@ -35,6 +35,7 @@ class TrainConfig:
     loss: str = "geodesic"
     symmetric: bool = False       # loss to the nearest equivalent grasp (beyond the paper)
     yaw_jitter: bool = False      # each step turns every sample by a fresh random yaw (needs symmetric)
+    input_frame: str = "base"     # "footprint": the network sees clouds on their principal axes
     variant: str = "B"            # "A": random sign (Q-PointNet), "B": eq. 3
     epochs: int = 500
     batch_size: int = 45
@@ -63,6 +64,8 @@ class TrainConfig:
             raise InputError("epochs must be >= 1 and batch size >= 2 (batch norm needs two samples)")
         if not self.width > 0:
             raise InputError(f"width must be positive, got {self.width}")
+        if self.input_frame not in INPUT_FRAMES:
+            raise InputError(f"input frame {self.input_frame!r}: choose one of {', '.join(INPUT_FRAMES)}")
         if self.yaw_jitter and not self.symmetric:
             raise InputError("yaw jitter turns each label with its cloud, which only the symmetric loss follows: "
                              "add --symmetric")
@@ -145,18 +148,22 @@ def _plan_rows(plans, rows):
     return [(c[rows].long(), [g[rows].long() for g in groups]) for c, groups in plans]
 
 
-def test_error_deg(network, points, targets, head: str, equivalents=None) -> float:
+def test_error_deg(network, points, targets, head: str, equivalents=None, yaw_free=None) -> float:
     """Mean eq. 2 error (degrees) of the network on normalised points, in eval mode; with
-    `equivalents` (M, K, 4) the error to the nearest equivalent grasp."""
+    `equivalents` (M, K, 4) the error to the nearest equivalent grasp, and approach axes only
+    where `yaw_free` (M,) is set (round objects)."""
     import torch
 
-    from gripsense.grasp.losses import geodesic_angle, output_to_quaternion
+    from gripsense.grasp.losses import approach_angle, geodesic_angle, output_to_quaternion
 
     def batch_error(i):
         q = output_to_quaternion(network(points[i:i + 64]).float(), head)
         if equivalents is None:
             return geodesic_angle(q, targets[i:i + 64])
-        return geodesic_angle(q.unsqueeze(1), equivalents[i:i + 64]).min(1).values
+        nearest = geodesic_angle(q.unsqueeze(1), equivalents[i:i + 64]).min(1).values
+        if yaw_free is None:
+            return nearest
+        return torch.where(yaw_free[i:i + 64], approach_angle(q, targets[i:i + 64]), nearest)
 
     was_training = network.training
     network.eval()
@@ -187,12 +194,14 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
     if len(train_set) < 2:
         raise InputError(f"training set has {len(train_set)} samples; need at least 2")
     torch.manual_seed(config.seed)
-    model_config = ModelConfig(config.architecture, config.head, train_set.num_points, config.width, config.dropout)
+    model_config = ModelConfig(config.architecture, config.head, train_set.num_points, config.width, config.dropout,
+                               config.input_frame)
     network = build_model(model_config)
     if config.init:
         from gripsense.grasp.checkpoint import load_checkpoint
         start = load_checkpoint(config.init)
-        if start.config != model_config:
+        # The weights carry over between input frames: only the layers must match.
+        if replace(start.config, input_frame=model_config.input_frame) != model_config:
             raise ConfigError(f"--init {config.init}: its network ({start.config.to_dict()}) differs from the one "
                               f"asked for ({model_config.to_dict()}); match --arch, --head, --width and the points")
         network.load_state_dict(start.network.state_dict())
@@ -203,6 +212,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
     targets = torch.from_numpy(train_set.targets(config.variant, config.seed)).float().to(device)
     equivalents = torch.from_numpy(train_set.equivalents()).float().to(device) if config.symmetric else None
     turns = torch.from_numpy(train_set.yaw_order != 0).to(device)
+    yaw_free = ~turns if config.symmetric else None
     plans = compute_plans(network, points)
     if test_set is not None and len(test_set):
         test_points = torch.from_numpy(normalise(test_set.points)[0]).to(device)
@@ -211,6 +221,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
         # symmetric-aware error then.
         test_equivalents = (torch.from_numpy(test_set.equivalents()).float().to(device)
                             if config.symmetric else None)
+        test_yaw_free = torch.from_numpy(test_set.yaw_order == 0).to(device) if config.symmetric else None
     else:
         test_points = None
     trainer = DistributedDataParallel(network, device_ids=[device.index] if device.type == "cuda" else None) \
@@ -237,7 +248,8 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
                 batch_points, batch_equivalents = _yaw_jittered(batch_points, batch_equivalents, turns[rows], generator)
             with torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.bf16):
                 output = trainer(batch_points, _plan_rows(plans, rows) if plans else None)
-            loss = grasp_loss(output.float(), targets[rows], config.loss, config.head, batch_equivalents)
+            loss = grasp_loss(output.float(), targets[rows], config.loss, config.head, batch_equivalents,
+                              yaw_free[rows] if yaw_free is not None else None)
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
@@ -245,7 +257,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
             result.steps += 1
         test_deg = None
         if rank == 0 and test_points is not None and (epoch % config.eval_every == 0 or epoch == config.epochs):
-            test_deg = test_error_deg(network, test_points, test_targets, config.head, test_equivalents)
+            test_deg = test_error_deg(network, test_points, test_targets, config.head, test_equivalents, test_yaw_free)
         entry = {"epoch": epoch, "train_loss": float(np.mean(losses)) if losses else float("nan"), "test_deg": test_deg}
         result.history.append(entry)
         elapsed = time.perf_counter() - started
@@ -257,7 +269,7 @@ def train(config: TrainConfig, train_set, test_set=None, out_dir: str | Path | N
                      f"({elapsed:.0f} s, about {eta:.0f} s left)")
         if config.time_budget_s is not None and elapsed >= config.time_budget_s and epoch < config.epochs:
             if rank == 0 and test_points is not None and test_deg is None:
-                entry["test_deg"] = test_error_deg(network, test_points, test_targets, config.head, test_equivalents)
+                entry["test_deg"] = test_error_deg(network, test_points, test_targets, config.head, test_equivalents, test_yaw_free)
             result.stopped_early = True
             progress(f"time budget of {config.time_budget_s:.0f} s spent: stopping after epoch {epoch}")
             break

@@ -1,0 +1,39 @@
+"""The footprint frame: a cloud turned about base z so that its footprint's major axis lies along x.
+
+An option of the networks (`ModelConfig.input_frame = "footprint"`, beyond the paper): the
+network sees the cloud in this frame and its output is turned back into the base frame, so it
+regresses the grasp relative to the object's principal axes instead of learning every yaw from
+data. Turning about z keeps the centroid and every pairwise distance, so sampling plans and the
+normalisation are unchanged. The axis is a 180° ambiguity (the jaw's own symmetry) and
+undefined for round footprints, whose grasps the symmetric loss compares by approach axis only.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from gripsense.grasp.losses import quat_multiply
+
+
+def footprint_yaw(xyz: torch.Tensor) -> torch.Tensor:
+    """(B,) yaw in (-pi/2, pi/2] of the major principal axis of each (B, N, 3) cloud's xy."""
+    xy = xyz[..., :2] - xyz[..., :2].mean(-2, keepdim=True)
+    sxx, syy = (xy[..., 0] ** 2).mean(-1), (xy[..., 1] ** 2).mean(-1)
+    sxy = (xy[..., 0] * xy[..., 1]).mean(-1)
+    return 0.5 * torch.atan2(2.0 * sxy, sxx - syy)
+
+
+def turn_points(xyz: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """(B, N, 3) clouds turned by (B,) `yaw` about the base z axis through the origin."""
+    c, s = torch.cos(yaw)[:, None], torch.sin(yaw)[:, None]
+    x, y = xyz[..., 0], xyz[..., 1]
+    return torch.stack([c * x - s * y, s * x + c * y, xyz[..., 2]], -1)
+
+
+def turn_output(output: torch.Tensor, yaw: torch.Tensor, head: str) -> torch.Tensor:
+    """A network output (quaternion or 6-D) for clouds turned by -`yaw`, turned back by `yaw`."""
+    if head == "6d":
+        return torch.cat([turn_points(output[:, None, :3], yaw)[:, 0], turn_points(output[:, None, 3:], yaw)[:, 0]], -1)
+    half = 0.5 * yaw
+    zero = torch.zeros_like(half)
+    return quat_multiply(torch.stack([torch.cos(half), zero, zero, torch.sin(half)], -1), output)
