@@ -46,6 +46,31 @@ def test_symmetric_loss_accepts_the_jaw_flip():
         assert grasp_loss(-flipped, target, loss, equivalents=eq).item() < 1e-3
 
 
+def test_round_objects_are_compared_by_approach_axis_only():
+    from gripsense.grasp.annotate import top_down_quaternion
+
+    # The labels of round objects: top-down, where a turn about base z is one about the TCP z.
+    t = top_down_quaternion(np.random.default_rng(7).uniform(-np.pi, np.pi, 6))
+    about_z = Rotation.from_euler("z", 40, degrees=True).as_quat(scalar_first=True)
+    turned = torch.from_numpy(quat_multiply(about_z, t)).float()
+    tilted = torch.from_numpy(quat_multiply(t, Rotation.from_euler("x", 30, degrees=True)
+                                            .as_quat(scalar_first=True))).float()
+    eq = torch.from_numpy(np.stack([equivalent_grasps(q, 0) for q in t])).float()
+    target = torch.from_numpy(t).float()
+    everything, nothing = torch.ones(6, dtype=torch.bool), torch.zeros(6, dtype=torch.bool)
+    turned.requires_grad_(True)
+    loss = grasp_loss(turned, target, "geodesic", equivalents=eq, yaw_free=everything)
+    loss.backward()
+    assert loss.item() < 1e-3 and torch.isfinite(turned.grad).all()
+    assert np.isclose(grasp_loss(turned, target, "geodesic", equivalents=eq, yaw_free=nothing).item(),
+                      np.radians(40), atol=1e-3)
+    # A tilted approach still costs its angle: 30° about the TCP's own x tilts its z by 30°.
+    assert np.isclose(grasp_loss(tilted, target, "geodesic", equivalents=eq, yaw_free=everything).item(),
+                      np.radians(30), atol=1e-3)
+    assert np.isclose(grasp_loss(tilted, target, "euclidean", equivalents=eq, yaw_free=everything).item(),
+                      2 * np.sin(np.radians(15)), atol=1e-3)
+
+
 def test_six_d_and_matrix_to_quaternion():
     r = Rotation.random(100, random_state=6)
     m = torch.from_numpy(r.as_matrix())
