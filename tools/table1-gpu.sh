@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# The paper's full Table I on one CUDA GPU: eight models (and two beyond the paper), 500 epochs.
+# The paper's full Table I on one CUDA GPU: eight models (and three beyond the paper), 500 epochs.
 #
 #   tools/table1-gpu.sh [OUT_DIR]          (default: $OUT or ./table1-gpu)
 #
 # Needs: a CUDA build of torch and gripsense installed (pip install -e .); PYTHON picks the
 # interpreter (default .venv/bin/python, else python3). Expected wall time on one H100: about
-# 5-10 minutes (ten runs share the GPU as parallel processes; 60 synthetic captures, 720 train
+# 5-10 minutes (eleven runs share the GPU as parallel processes; 60 synthetic captures, 720 train
 # and 180 test samples after the paper's ±35° augmentation). Writes table1.txt, table1.json,
 # loss_curves.png (Fig. 7/8), one checkpoint per run, and default/model.pt (see below).
 # Knobs (environment): JOBS, EPOCHS, CAPTURES, DEFAULT_MODEL=0 to skip the default checkpoint.
@@ -16,7 +16,7 @@ PY="${PYTHON:-}"
 if [[ -z "$PY" ]]; then
   if [[ -x .venv/bin/python ]]; then PY=.venv/bin/python; else PY=python3; fi
 fi
-JOBS="${JOBS:-10}"
+JOBS="${JOBS:-11}"
 EPOCHS="${EPOCHS:-500}"
 CAPTURES="${CAPTURES:-60}"
 DEVICE="${DEVICE:-cuda}"      # DEVICE=cpu WIDTH=0.0625 POINTS=64 EPOCHS=1 ... : a smoke test of this script
@@ -41,7 +41,7 @@ gripsense dataset synth-grasp --out "$OUT_DIR/synth${CAPTURES}.npz" --captures "
 if [[ "${DEFAULT_MODEL:-1}" == 1 ]]; then
   gripsense dataset synth-grasp --out "$OUT_DIR/default-data.npz" --captures "${DEFAULT_CAPTURES:-200}" --seed 11 --points "$POINTS"
   gripsense grasp train --dataset "$OUT_DIR/default-data.npz" --out "$OUT_DIR/default" --arch pointnet2 \
-      --loss geodesic --variant B --symmetric --epochs "${DEFAULT_EPOCHS:-200}" --device "$DEVICE" --width "$WIDTH" --eval-every 25 \
+      --loss geodesic --variant B --symmetric --input-frame footprint --epochs "${DEFAULT_EPOCHS:-200}" --device "$DEVICE" --width "$WIDTH" --eval-every 25 \
       > "$OUT_DIR/default.log" 2>&1 &
   default_pid=$!
 fi

@@ -13,7 +13,7 @@ from gripsense.errors import ConfigError, InputError
 from gripsense.grasp import GraspPrediction, predict_grasp
 from gripsense.grasp.checkpoint import load_checkpoint
 from gripsense.grasp.evaluate import evaluate_model
-from gripsense.grasp.predict import shipped_checkpoint
+from gripsense.grasp.predict import predict_orientations, shipped_checkpoint
 from gripsense.grasp.rotations import to_rotation
 from gripsense.grasp.train import TrainConfig, train
 
@@ -219,3 +219,31 @@ def test_footprint_frame_turns_the_grasp_with_the_cloud(split):
         # Equivariant: the grasp turns with the cloud, which the base-frame network does not do.
         assert geodesic_angle(q_turned, quat_multiply(about_z, q)).max() < 1e-3
         assert geodesic_angle(q_base_turned, quat_multiply(about_z, q)).max() > 1e-2
+
+
+def test_bfloat16_inference_is_as_accurate_as_float32(trained, split):
+    from gripsense.grasp.rotations import symmetric_error_deg
+
+    model = load_checkpoint(trained[1] / "model.pt")
+    test = split[1]
+    full = predict_orientations(model, test.points, canonical=False, bf16=False)
+    half = predict_orientations(model, test.points, canonical=False, bf16=True)
+    assert not np.array_equal(full, half)
+    errors = [symmetric_error_deg(q, test.quaternion, test.yaw_order).mean() for q in (full, half)]
+    assert abs(errors[1] - errors[0]) < 0.1 * errors[0] + 0.5
+
+
+def test_bench_grasp_prints_every_section_and_the_shipped_checkpoint_beats_the_paper(capsys):
+    import re
+
+    assert main(["bench", "grasp", "--skip-training", "--repeats", "1", "--allocator", "default",
+                 "--threads", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("identical groups") == 2
+    for name in ("popular PointNet++ SSG", "ours SSG, folded, bf16", "shipped checkpoint"):
+        assert re.search(re.escape(name) + r".*\d+\.\d+", out), name
+    # Symmetric-aware mean on 300 fresh synthetic samples: below the paper's best 5.8°, and
+    # below the analytic PCA grasp's.
+    pca = float(re.search(r"PCA grasp:.*symmetric\s+([\d.]+)°", out).group(1))
+    net = float(re.search(r"pointnet2_default\.pt:.*symmetric\s+([\d.]+)°", out).group(1))
+    assert net < 5.8 and net < pca

@@ -86,12 +86,36 @@ def bench_inference(repeats: int) -> list[str]:
             ("ours PointNet", build_model(ModelConfig("pointnet")).eval(), x)]
     lines = ["inference, batch 1, 1024 points, full width (median ms):"]
     base = None
+    folded = runs[2][1]
     with torch.inference_mode():
         for name, net, inp in runs:
             ms = _median_ms(lambda: net(inp), max(repeats * 4, 8), warmup=2)
             base = base or ms
             lines.append(f"  {name:28} {ms:8.2f}   ({base / ms:4.1f}x the popular)")
+
+        def bf16():
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                return folded(x)
+        ms = _median_ms(bf16, max(repeats * 4, 8), warmup=2)
+        lines.append(f"  {'ours SSG, folded, bf16':28} {ms:8.2f}   ({base / ms:4.1f}x the popular; "
+                     f"$GRIPSENSE_GRASP_BF16=1, AMX CPUs)")
+        lines += _bench_shipped(repeats)
     return lines
+
+
+def _bench_shipped(repeats: int) -> list[str]:
+    # What `gripsense pick` runs: the shipped checkpoint as predict_grasp loads it.
+    from gripsense.grasp.predict import resolve_model, shipped_checkpoint
+
+    path = shipped_checkpoint()
+    if path is None:
+        return []
+    model = resolve_model(path)
+    c = model.config
+    x = _cloud(1, c.num_points)
+    ms = _median_ms(lambda: model.network(x), max(repeats * 4, 8), warmup=2)
+    return [f"  shipped checkpoint ({c.architecture}, width {c.width:g}, {c.num_points} points, "
+            f"{c.input_frame} frame, folded): {ms:.2f} ms"]
 
 
 def bench_training(repeats: int) -> list[str]:

@@ -18,6 +18,7 @@ from gripsense.grasp.pca import pca_orientation
 from gripsense.grasp.position import grasp_position
 
 CHECKPOINT_ENV = "GRIPSENSE_GRASP_CHECKPOINT"   # a path, or "pca" to use the analytic grasp
+BF16_ENV = "GRIPSENSE_GRASP_BF16"                # "1": bfloat16 inference (faster on AMX CPUs, as accurate)
 DEFAULT_CHECKPOINT = "pointnet2_default.pt"
 _RESAMPLE_SEED = 0
 
@@ -66,19 +67,22 @@ def resolve_model(model=None) -> GraspModel | None:
 
 
 def predict_orientations(model: GraspModel, clouds: np.ndarray, batch_size: int = 64,
-                         canonical: bool = True) -> np.ndarray:
+                         canonical: bool = True, bf16: bool | None = None) -> np.ndarray:
     """(B, 4) unit quaternions for (B, N, 3) base-frame clouds of the model's point count; with
-    `canonical`, each is the canonical one of its jaw-flip pair (closing axis into +x, w >= 0)."""
+    `canonical`, each is the canonical one of its jaw-flip pair (closing axis into +x, w >= 0).
+    `bf16`: bfloat16 autocast (None: as $GRIPSENSE_GRASP_BF16 says; off unless it is "1")."""
     import torch
 
     from gripsense.grasp.losses import output_to_quaternion
 
+    if bf16 is None:
+        bf16 = os.environ.get(BF16_ENV, "0") == "1"
     device = next(model.network.parameters()).device
     out = []
-    with torch.inference_mode():
+    with torch.inference_mode(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
         for start in range(0, len(clouds), batch_size):
             normalised, _, _ = normalise(clouds[start:start + batch_size])
-            raw = model.network(torch.from_numpy(normalised).to(device))
+            raw = model.network(torch.from_numpy(normalised).to(device)).float()
             out.append(output_to_quaternion(raw, model.config.head).double().cpu().numpy())
     q = np.concatenate(out) if out else np.zeros((0, 4))
     q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)

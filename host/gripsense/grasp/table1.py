@@ -2,7 +2,7 @@
 
 All eight models train on the same split of one synthetic dataset and are tested on its
 held-out captures; the table prints the paper's numbers beside ours. Extra rows (beyond the
-paper) add the symmetric-aware loss and the 6-D rotation output.
+paper) add the symmetric-aware loss, the 6-D rotation output and the footprint input frame.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ PAPER_TABLE1 = {
 EXTRAS = (
     ("pointnet2 geodesic B symmetric", {"architecture": "pointnet2", "loss": "geodesic", "variant": "B", "symmetric": True}),
     ("pointnet2 6d geodesic symmetric", {"architecture": "pointnet2", "head": "6d", "loss": "geodesic", "variant": "B", "symmetric": True}),
+    ("pointnet2 geodesic B symmetric footprint", {"architecture": "pointnet2", "loss": "geodesic", "variant": "B",
+                                                  "symmetric": True, "input_frame": "footprint"}),
 )
 
 
