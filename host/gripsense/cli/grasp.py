@@ -109,7 +109,7 @@ def _setup_train(p):
     p.add_argument("--head", default="quat", choices=["quat", "6d"], help="quaternion (paper) or 6-D rotation")
     p.add_argument("--loss", default="geodesic", choices=["euclidean", "geodesic"])
     p.add_argument("--variant", default="B", choices=["A", "B"], help="A: random signs, B: real part >= 0")
-    p.add_argument("--symmetric", action="store_true", help="loss to the nearest equivalent grasp (jaw flip)")
+    p.add_argument("--symmetric", action="store_true", help="loss to the nearest equivalent grasp (jaw flip, object symmetry; round objects by approach axis)")
     p.add_argument("--yaw-jitter", action="store_true",
                    help="turn each sample by a fresh random yaw every step, its label with it (needs --symmetric)")
     p.add_argument("--input-frame", default="base", choices=["base", "footprint"],

@@ -30,10 +30,15 @@ def turn_points(xyz: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     return torch.stack([c * x - s * y, s * x + c * y, xyz[..., 2]], -1)
 
 
+def about_z(yaw: torch.Tensor) -> torch.Tensor:
+    """(..., 4) [w, x, y, z] quaternions of turns by `yaw` about base z."""
+    half = 0.5 * yaw
+    zero = torch.zeros_like(half)
+    return torch.stack([torch.cos(half), zero, zero, torch.sin(half)], -1)
+
+
 def turn_output(output: torch.Tensor, yaw: torch.Tensor, head: str) -> torch.Tensor:
     """A network output (quaternion or 6-D) for clouds turned by -`yaw`, turned back by `yaw`."""
     if head == "6d":
         return torch.cat([turn_points(output[:, None, :3], yaw)[:, 0], turn_points(output[:, None, 3:], yaw)[:, 0]], -1)
-    half = 0.5 * yaw
-    zero = torch.zeros_like(half)
-    return quat_multiply(torch.stack([torch.cos(half), zero, zero, torch.sin(half)], -1), output)
+    return quat_multiply(about_z(yaw), output)

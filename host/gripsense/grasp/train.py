@@ -132,16 +132,12 @@ def _yaw_jittered(points, equivalents, turns, generator):
     distance and the centroid, so the cached sampling plan stays valid."""
     import torch
 
+    from gripsense.grasp.footprint import about_z, turn_points
     from gripsense.grasp.losses import quat_multiply
 
     theta = torch.rand(len(points), generator=generator).to(points.device) * (2 * math.pi)
     theta = torch.where(turns, theta, torch.zeros_like(theta))
-    c, s = torch.cos(theta), torch.sin(theta)
-    x, y = points[..., 0], points[..., 1]
-    turned = torch.stack([c[:, None] * x - s[:, None] * y, s[:, None] * x + c[:, None] * y, points[..., 2]], -1)
-    half = theta / 2
-    about_z = torch.stack([torch.cos(half), torch.zeros_like(half), torch.zeros_like(half), torch.sin(half)], -1)
-    return turned, quat_multiply(about_z[:, None, :], equivalents)
+    return turn_points(points, theta), quat_multiply(about_z(theta)[:, None, :], equivalents)
 
 
 def _plan_rows(plans, rows):
