@@ -49,6 +49,14 @@ class ModelConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def problem(self) -> str | None:
+        """What names no network here ("architecture 'x': choose one of ..."), or None."""
+        for name, value, choices in (("architecture", self.architecture, ARCHITECTURES), ("head", self.head, HEADS),
+                                     ("input frame", self.input_frame, INPUT_FRAMES)):
+            if value not in choices:
+                return f"{name} {value!r}: choose one of {', '.join(choices)}"
+        return None
+
 
 def _c(channels: int, width: float) -> int:
     return max(4, int(round(channels * width)))
@@ -206,12 +214,9 @@ class PointNet2(nn.Module):
 
 def build_model(config: ModelConfig) -> nn.Module:
     """The network named by `config.architecture`."""
-    if config.architecture not in ARCHITECTURES:
-        raise ValueError(f"unknown architecture {config.architecture!r}: choose one of {', '.join(ARCHITECTURES)}")
-    if config.head not in HEADS:
-        raise ValueError(f"unknown head {config.head!r}: choose one of {', '.join(HEADS)}")
-    if config.input_frame not in INPUT_FRAMES:
-        raise ValueError(f"unknown input frame {config.input_frame!r}: choose one of {', '.join(INPUT_FRAMES)}")
+    problem = config.problem()
+    if problem is not None:
+        raise ValueError(f"unknown {problem}")
     return PointNet(config) if config.architecture == "pointnet" else PointNet2(config)
 
 

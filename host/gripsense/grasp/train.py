@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from gripsense.errors import ConfigError, InputError
-from gripsense.grasp.models import ARCHITECTURES, HEADS, INPUT_FRAMES, ModelConfig
+from gripsense.grasp.models import ModelConfig
 from gripsense.grasp.losses import LOSSES
 
 _PLAN_CHUNK = 8   # 8 x 1024 x 1024 distances: the table path of the sampler
@@ -52,10 +52,9 @@ class TrainConfig:
     init: str | None = None              # start from this checkpoint's weights (fine-tuning)
 
     def validate(self) -> None:
-        if self.architecture not in ARCHITECTURES:
-            raise InputError(f"architecture {self.architecture!r}: choose one of {', '.join(ARCHITECTURES)}")
-        if self.head not in HEADS:
-            raise InputError(f"head {self.head!r}: choose one of {', '.join(HEADS)}")
+        problem = ModelConfig(self.architecture, self.head, input_frame=self.input_frame).problem()
+        if problem is not None:
+            raise InputError(problem)
         if self.loss not in LOSSES:
             raise InputError(f"loss {self.loss!r}: choose one of {', '.join(LOSSES)}")
         if self.variant not in ("A", "B"):
@@ -64,8 +63,6 @@ class TrainConfig:
             raise InputError("epochs must be >= 1 and batch size >= 2 (batch norm needs two samples)")
         if not self.width > 0:
             raise InputError(f"width must be positive, got {self.width}")
-        if self.input_frame not in INPUT_FRAMES:
-            raise InputError(f"input frame {self.input_frame!r}: choose one of {', '.join(INPUT_FRAMES)}")
         if self.yaw_jitter and not self.symmetric:
             raise InputError("yaw jitter turns each label with its cloud, which only the symmetric loss follows: "
                              "add --symmetric")
