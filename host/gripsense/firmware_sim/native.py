@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 
 from gripsense.firmware_sim.build import build
+from gripsense.firmware_sim.line_protocol import read_answer, send_line
 from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
 from gripsense.protocol.codec import Message
 
@@ -41,25 +42,8 @@ class NativeCore:
 
     def cmd(self, line: str) -> list[str]:
         """Send one command; returns its answer lines without the 'tx' lines (those go to `wire`)."""
-        try:
-            self.proc.stdin.write(line + "\n")
-            self.proc.stdin.flush()
-        except BrokenPipeError:
-            raise NativeCoreError(f"native core died before {line[:60]!r}: {self.proc.stderr.read()[-4000:]}") from None
-        out = []
-        while True:
-            got = self.proc.stdout.readline()
-            if not got:
-                raise NativeCoreError(f"native core died on {line[:60]!r}: {self.proc.stderr.read()[-4000:]}")
-            got = got.rstrip("\n")
-            if got == ".":
-                return out
-            if got.startswith("tx "):
-                self.wire += bytes.fromhex(got[3:])
-            elif got.startswith("error "):
-                raise NativeCoreError(got)
-            else:
-                out.append(got)
+        send_line(self.proc, line, NativeCoreError, "native core")
+        return read_answer(self.proc, NativeCoreError, "native core", repr(line[:60]), self.wire.extend)
 
     def script(self, lines: list[str]) -> list[list[str]]:
         """Run many commands, pipelined (a thread writes while this one reads); returns all answer lines, split."""
@@ -75,23 +59,12 @@ class NativeCore:
         th = threading.Thread(target=writer, daemon=True)
         th.start()
         out: list[list[str]] = []
-        done = 0
-        while done < len(lines):
-            got = self.proc.stdout.readline()
-            if not got:
-                th.join()
-                raise NativeCoreError(f"native core died: {self.proc.stderr.read()[-4000:]}")
-            got = got.rstrip("\n")
-            if got == ".":
-                done += 1
-            elif got.startswith("tx "):
-                self.wire += bytes.fromhex(got[3:])
-            elif got.startswith("error "):
-                th.join()
-                raise NativeCoreError(got)
-            else:
-                out.append(got.split())
-        th.join()
+        try:
+            for line in lines:
+                out += [got.split() for got in read_answer(self.proc, NativeCoreError, "native core",
+                                                           repr(line[:60]), self.wire.extend)]
+        finally:
+            th.join()
         return out
 
     def one(self, line: str) -> list[str]:

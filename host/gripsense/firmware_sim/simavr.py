@@ -13,6 +13,7 @@ from pathlib import Path
 
 from gripsense.errors import GripsenseError
 from gripsense.firmware_sim.build import build
+from gripsense.firmware_sim.line_protocol import read_answer, send_line
 from gripsense.protocol.codec import Message
 from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
 
@@ -94,22 +95,8 @@ class SimBoard:
 
     # ---- raw commands
     def _cmd(self, line: str) -> list[str]:
-        try:
-            self.proc.stdin.write(line + "\n")
-            self.proc.stdin.flush()
-        except BrokenPipeError:
-            raise SimError(f"gs_sim died: {self.proc.stderr.read()[-2000:]}") from None
-        out = []
-        while True:
-            got = self.proc.stdout.readline()
-            if not got:
-                raise SimError(f"gs_sim died on {line[:40]!r}: {self.proc.stderr.read()[-2000:]}")
-            got = got.rstrip("\n")
-            if got == ".":
-                return out
-            if got.startswith("error "):
-                raise SimError(got)
-            out.append(got)
+        send_line(self.proc, line, SimError, "gs_sim")
+        return read_answer(self.proc, SimError, "gs_sim", repr(line[:40]))
 
     def run_us(self, us: int) -> list[Message]:
         """Advance `us` simulated microseconds; returns the frames the firmware completed meanwhile."""
