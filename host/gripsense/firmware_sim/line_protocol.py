@@ -1,4 +1,4 @@
-"""The text protocol that the native core and gs_sim both speak over their pipes.
+"""The firmware's child processes (native core, gs_sim): their text protocol, and stopping them.
 
 A command is one line; its answer is lines up to a lone ".". "error ..." ends an answer as a
 failure, and "tx HEX" lines (native core only) carry bytes the firmware sent.
@@ -38,3 +38,16 @@ def read_answer(proc: subprocess.Popen, error: type[Exception], name: str, conte
             raise error(got)
         else:
             out.append(got)
+
+
+def stop_child(proc: subprocess.Popen, timeout_s: float) -> None:
+    """End a child that exits when its stdin closes; kill it if it has not after `timeout_s`."""
+    if proc.poll() is None:
+        proc.stdin.close()
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    proc.stdout.close()
+    proc.stderr.close()

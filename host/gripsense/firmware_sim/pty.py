@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 from gripsense.firmware_sim.build import build
+from gripsense.firmware_sim.line_protocol import stop_child
 from gripsense.firmware_sim.simavr import SimError
 
 
@@ -33,15 +34,7 @@ class PtyBoard:
         self.path = line
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.close()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        for f in (self.proc.stdout, self.proc.stderr):
-            f.close()
+        stop_child(self.proc, timeout_s=10)
 
     def __enter__(self) -> "PtyBoard":
         return self

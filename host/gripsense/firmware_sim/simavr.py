@@ -13,7 +13,7 @@ from pathlib import Path
 
 from gripsense.errors import GripsenseError
 from gripsense.firmware_sim.build import build
-from gripsense.firmware_sim.line_protocol import read_answer, send_line
+from gripsense.firmware_sim.line_protocol import read_answer, send_line, stop_child
 from gripsense.protocol.codec import Message
 from gripsense.protocol.framing import DecodedFrame, FrameDecoder, encode_frame
 
@@ -77,15 +77,7 @@ class SimBoard:
             self.set_adc(adc)
 
     def close(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.stdin.close()
-            try:
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self.proc.stdout.close()
-        self.proc.stderr.close()
+        stop_child(self.proc, timeout_s=20)
 
     def __enter__(self) -> "SimBoard":
         return self
