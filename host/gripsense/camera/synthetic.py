@@ -19,16 +19,10 @@ import numpy as np
 from gripsense.camera.base import Camera
 from gripsense.camera.frame import D435I_COLOR_640X480, Frame, Intrinsics, SceneTruth
 from gripsense.camera import shapes
+from gripsense.camera.sensor import DEPTH_FOCAL_PX, SensorModel, apply_sensor
 from gripsense.errors import InputError
 from gripsense.objects import ObjectSpec
 
-# D435i stereo model (Intel's depth RMS formula: sigma_z = z^2 * subpixel / (focal * baseline)).
-BASELINE_M = 0.050
-DEPTH_FOCAL_PX = 383.0          # left imager at 640x480
-SUBPIXEL_RMS_PX = 0.08
-DEPTH_UNIT_M = 0.001            # the D435i's default depth scale
-MIN_DEPTH_M = 0.17              # closer than this the D435i reports nothing at 640x480
-MAX_DEPTH_M = 6.0
 
 # Where objects are placed by default: in front of the Lite 6, inside its comfortable reach.
 DEFAULT_AREA = ((0.22, 0.34), (-0.12, 0.12))
@@ -174,33 +168,8 @@ def render(placements: Sequence[Placement], T_base_camera: np.ndarray, intrinsic
 
 def add_depth_noise(depth_m: np.ndarray, incidence_cos: np.ndarray, rng: np.random.Generator,
                     focal_px: float = DEPTH_FOCAL_PX) -> np.ndarray:
-    """What a D435i does to true depth: stereo noise, quantisation, edge holes, shadow, drop-outs."""
-    z = depth_m.astype(np.float64)
-    valid = z > 0
-    # Noise grows with z^2 and at grazing incidence (the stereo match smears across the slope).
-    sigma = z * z * SUBPIXEL_RMS_PX / (focal_px * BASELINE_M) / np.sqrt(np.clip(incidence_cos, 0.15, 1.0))
-    noisy = z + rng.normal(0.0, 1.0, z.shape) * sigma
-    noisy = np.round(noisy / DEPTH_UNIT_M) * DEPTH_UNIT_M
-
-    # Stereo shadow: a background pixel the right imager (baseline along +x) cannot see, because
-    # a nearer surface to its right covers its position in the right image.
-    with np.errstate(divide="ignore"):
-        u_right = np.arange(z.shape[1])[None, :] - np.where(valid, focal_px * BASELINE_M / z, 0.0)
-    u_right = np.where(valid, u_right, np.inf)
-    suffix_min = np.minimum.accumulate(u_right[:, ::-1], axis=1)[:, ::-1]
-    covered = np.full(z.shape, False)
-    covered[:, :-1] = u_right[:, :-1] > suffix_min[:, 1:] + 0.5
-    # Depth edges: the matcher fails where depth jumps by more than a couple of centimetres.
-    pad = np.pad(np.where(valid, z, 0.0), 1, mode="edge")
-    jumps = np.zeros(z.shape, dtype=bool)
-    for dy, dx in ((0, 1), (1, 0), (0, -1), (-1, 0)):
-        nb = pad[1 + dy:1 + dy + z.shape[0], 1 + dx:1 + dx + z.shape[1]]
-        jumps |= np.abs(nb - z) > 0.015
-    edge_holes = jumps & (rng.random(z.shape) < 0.7)
-    dropouts = rng.random(z.shape) < 0.002
-    out_of_range = (noisy < MIN_DEPTH_M) | (noisy > MAX_DEPTH_M)
-    noisy[~valid | covered | edge_holes | dropouts | out_of_range] = 0.0
-    return noisy.astype(np.float32)
+    """What a nominal D435i does to true depth (`camera.sensor.apply_sensor` with its default model)."""
+    return apply_sensor(depth_m, incidence_cos, rng, SensorModel(focal_px=focal_px))
 
 
 class SyntheticCamera(Camera):
