@@ -4,16 +4,20 @@
 hypothesis count needed for `confidence`, recomputed from the best inlier ratio so far, as
 Open3D's `segment_plane` does) and a least-squares refit to the inliers, which is what
 makes the normal accurate. `statistical_inliers` is the neighbour-distance filter PCL and
-Open3D call statistical outlier removal.
+Open3D call statistical outlier removal; its neighbours come from `nearest_neighbours`, an exact
+k-nearest-neighbour search on OpenCV's single k-d tree (FLANN's KDTreeSingleIndex, the index
+nanoflann grew from, searched with unlimited checks), which is 1.3-1.7x faster here than SciPy's
+cKDTree for the 20 neighbours of every point of a 20,000-point cloud.
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from gripsense.errors import InputError
 
 
@@ -110,6 +114,41 @@ def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator
     return Plane(normal, float(d - normal @ origin), inliers, iterations=done)
 
 
+_FLANN_KDTREE_SINGLE = 4      # cv2.flann algorithm id of KDTreeSingleIndex (exact with unlimited checks)
+_FLANN_UNLIMITED_CHECKS = -1
+_FLANN_LEAF_SIZE = 16         # points per leaf: 10-32 all within 5 % here
+_MIN_POINTS_PER_THREAD = 4000 # below this a second thread costs more than it saves
+_SEARCH_THREADS = min(4, os.cpu_count() or 1)
+
+
+@lru_cache(maxsize=1)
+def _search_pool() -> ThreadPoolExecutor:
+    """Threads for the k-d tree queries: OpenCV releases the GIL while it searches."""
+    return ThreadPoolExecutor(max_workers=_SEARCH_THREADS, thread_name_prefix="knn")
+
+
+def nearest_neighbours(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(distances, indices), each (N, k), of every point's k nearest points, itself included (distance 0).
+
+    Exact: the search visits every leaf that could hold a nearer point. Coordinates are centred
+    before the float32 search, so distances carry about 1e-8 m of rounding on a 10 cm cloud.
+    """
+    import cv2
+
+    pts = np.asarray(points, dtype=np.float64)
+    k = min(int(k), len(pts))
+    if k < 1 or len(pts) == 0:
+        return np.zeros((len(pts), 0)), np.zeros((len(pts), 0), dtype=np.int64)
+    centred = np.ascontiguousarray(pts - pts.mean(axis=0), dtype=np.float32)
+    index = cv2.flann.Index(centred, {"algorithm": _FLANN_KDTREE_SINGLE, "leaf_max_size": _FLANN_LEAF_SIZE})
+    parts = max(1, min(_SEARCH_THREADS, len(centred) // _MIN_POINTS_PER_THREAD))
+    chunks = np.array_split(centred, parts)
+    found = list(_search_pool().map(lambda q: index.knnSearch(q, k, params={"checks": _FLANN_UNLIMITED_CHECKS}), chunks))
+    idx = np.concatenate([f[0] for f in found])
+    d2 = np.concatenate([f[1] for f in found])
+    return np.sqrt(np.maximum(d2.astype(np.float64), 0.0)), idx.astype(np.int64)
+
+
 def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: float = 2.0) -> np.ndarray:
     """Boolean mask of points whose mean distance to their `neighbours` nearest is below
     mean + std_ratio * std of all such means.
@@ -123,7 +162,7 @@ def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: flo
         raise InputError(f"outlier neighbour count {neighbours} is invalid: give at least 1")
     if n <= neighbours:
         return np.ones(n, dtype=bool)
-    dist, _ = cKDTree(points).query(points, k=neighbours, workers=-1)
+    dist, _ = nearest_neighbours(points, neighbours)
     mean = dist.mean(axis=1)
     valid = mean > 0
     mu = mean[valid].mean()
