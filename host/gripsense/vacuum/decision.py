@@ -9,6 +9,14 @@ approach direction (-normal) with the base z axis: smaller first, so the face wh
 points most nearly up, where the tool pushes along gravity, comes first. The decision takes
 the first suitable plane in that order; when none is suitable it reports the plane with the
 largest circle.
+
+Beyond the paper, every face is judged against the noise it shows (`noise_m`, the robust
+spread of the points over the face about its plane): its inliers grow to `face_sigmas` of that
+noise (a 2 mm-noise face is not cut into parallel slabs), the slabs of the same face leave the
+search with it (they are not planes of their own), a face must be flat over the decision
+circle (`max_sag_m`: a ball's cap is not), and only a cluster of points that stands clear of
+the noise blocks the tool (`_blocking`). Every answer carries its margin (`margin_m`, circle
+minus threshold).
 """
 
 from __future__ import annotations
@@ -19,11 +27,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from scipy import ndimage
+
 from gripsense.perception.geometry import as_points, fit_plane, ransac_plane, statistical_inliers
 from gripsense.vacuum import circle as circles
 from gripsense.vacuum.params import VacuumParams
 
 BASE_Z = np.array([0.0, 0.0, 1.0])
+FACE_CELL_M = 0.003            # lateral grid of "over the face": 2-3 point spacings of a 2 mm-voxel cloud
+BLOCK_CLUSTER_CELL_M = 0.005   # points in the tool's way link into one obstacle through voxels this size
 
 
 @dataclass
@@ -42,14 +54,21 @@ class PlaneCandidate:
     R_base_tool: np.ndarray       # tool frame: z = approach (-normal), x = the face's major axis
     com_offset_m: float
     clear: bool | None
+    margin_m: float = 0.0         # diameter - threshold: how far the answer is from flipping
+    noise_m: float = 0.0          # robust sigma of the face's points about its plane
+    sag_m: float | None = None    # the face's departure from flat over the decision circle
     # For plots: the face's points and hull in 3-D, and the circle in the plane.
     points: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
     hull_points: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
     axes: np.ndarray = field(repr=False, default_factory=lambda: np.eye(3))
     circle_radius_m: float = 0.0
+    blocking_points: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
 
     def to_dict(self) -> dict:
         return {"suitable": self.suitable, "diameter_m": round(self.diameter_m, 5),
+                "margin_m": round(self.margin_m, 5), "noise_m": round(self.noise_m, 6),
+                "sag_m": None if self.sag_m is None else round(self.sag_m, 6),
+                "blocking_points": len(self.blocking_points),
                 "grasp_point": [round(float(v), 5) for v in self.grasp_point],
                 "normal": [round(float(v), 5) for v in self.normal],
                 "approach": [round(float(v), 5) for v in -self.normal],
@@ -74,8 +93,14 @@ class VacuumDecision:
     points: int = 0
     chosen: int | None = None      # index into planes
 
+    @property
+    def margin_m(self) -> float:
+        """Circle minus threshold of the reported plane: positive means room to spare."""
+        return self.diameter_m - self.threshold_m
+
     def to_dict(self) -> dict:
         return {"suitable": self.suitable, "diameter_m": round(self.diameter_m, 5),
+                "margin_m": round(self.margin_m, 5),
                 "grasp_point": None if self.grasp_point is None else [round(float(v), 5) for v in self.grasp_point],
                 "normal": None if self.normal is None else [round(float(v), 5) for v in self.normal],
                 "threshold_m": round(self.threshold_m, 5), "reason": self.reason, "points": self.points,
@@ -97,17 +122,101 @@ def _outward(normal: np.ndarray, face_centroid: np.ndarray, cloud_centroid: np.n
     return normal * (sign if sign != 0 else 1.0)
 
 
-def _blocked(cloud: np.ndarray, face_mask: np.ndarray, point: np.ndarray, normal: np.ndarray,
-             params: VacuumParams) -> bool:
-    """Whether other parts of the object stand within the tool's radius above the suction point."""
+def _blocking(cloud: np.ndarray, face_mask: np.ndarray, point: np.ndarray, normal: np.ndarray,
+              noise_m: float, params: VacuumParams) -> np.ndarray:
+    """The points of other parts of the object that stand in the tool's way above the suction point.
+
+    A point is in the way when it lies within the tool's radius of the approach line and higher
+    above the face than its noise explains (`clearance_tolerance_m`, or `clear_sigmas` noise
+    sigma when larger). Only a real obstacle counts: the points in the way must hold a cluster
+    of `min_block_points` (linked through 5 mm voxels); a stray point or a few flying pixels
+    that the cloud filter left do not block the cup.
+    """
     rel = cloud[~face_mask] - point
     height = rel @ normal
     lateral = np.linalg.norm(rel - height[:, None] * normal, axis=1)
-    return bool(np.any((height > params.clearance_tolerance_m) & (lateral < params.tool_radius_m)))
+    tol = params.clearance_tolerance_m
+    if params.adaptive_noise:
+        tol = max(tol, params.clear_sigmas * noise_m)
+    way = cloud[~face_mask][(height > tol) & (lateral < params.tool_radius_m)]
+    if len(way) < params.min_block_points:
+        return way[:0]
+    keys = np.floor((way - way.min(axis=0)) / BLOCK_CLUSTER_CELL_M).astype(np.int64)
+    grid = np.zeros(keys.max(axis=0) + 1, dtype=bool)
+    grid[keys[:, 0], keys[:, 1], keys[:, 2]] = True
+    labels, _ = ndimage.label(grid, structure=np.ones((3, 3, 3), dtype=bool))
+    point_labels = labels[keys[:, 0], keys[:, 1], keys[:, 2]]
+    sizes = np.bincount(point_labels)
+    big = sizes >= params.min_block_points
+    big[0] = False
+    return way[big[point_labels]]
+
+
+def _over_face(q_all: np.ndarray, q_face: np.ndarray, cell_m: float) -> np.ndarray:
+    """Which of the 2-D points `q_all` lie over the face (within a cell of one of its points)."""
+    origin = q_face.min(axis=0) - 2 * cell_m
+    ij = np.floor((q_face - origin) / cell_m).astype(np.int64)
+    shape = ij.max(axis=0) + 3
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    occupied = ndimage.binary_dilation(occupied)
+    kl = np.floor((q_all - origin) / cell_m).astype(np.int64)
+    inside = np.all((kl >= 0) & (kl < shape), axis=1)
+    out = np.zeros(len(q_all), dtype=bool)
+    out[inside] = occupied[kl[inside, 0], kl[inside, 1]]
+    return out
+
+
+def _grow_face(points: np.ndarray, plane, params: VacuumParams) -> tuple[np.ndarray, np.ndarray, float]:
+    """(face, slab, noise_m): the face's inliers grown to its noise, the slab of points of the same
+    face (to leave the search with it), and the face's noise sigma; indices into `points`.
+
+    The noise is the robust spread (1.4826 x median absolute distance) of the points that lie over
+    the face within `max_face_band_m` of its plane, taken twice (the second time within 4 sigma),
+    so the slabs a noisy face makes around the RANSAC band count as the face's own noise.
+    """
+    n, d = plane.normal, plane.offset
+    dist = points @ n + d
+    inl = plane.inliers
+    if not params.adaptive_noise:
+        return inl, inl, 0.0
+    centroid = points[inl].mean(axis=0)
+    axes = np.linalg.svd(points[inl] - centroid, full_matrices=False)[2][:2]
+    q = (points - centroid) @ axes.T
+    over = _over_face(q, q[inl], FACE_CELL_M) & (np.abs(dist) < params.max_face_band_m)
+    near = np.abs(dist[over])
+    sigma = 1.4826 * float(np.median(near)) if len(near) else 0.0
+    if len(near) and sigma > 0:
+        within = near[near < 4 * sigma]
+        sigma = 1.4826 * float(np.median(within)) if len(within) else sigma
+    t = float(np.clip(params.face_sigmas * sigma, params.ransac_distance_m, params.max_face_band_m))
+    face = np.nonzero(np.abs(dist) < t)[0]
+    if len(face) >= 3:
+        n2, d2, _, _ = fit_plane(points[face])
+        if n2 @ n < 0:
+            n2, d2 = -n2, -d2
+        dist = points @ n2 + d2
+        face = np.nonzero(np.abs(dist) < t)[0]
+    slab_band = max(t, params.slab_sigmas * sigma)
+    slab = np.nonzero(over & (np.abs(dist) < slab_band) | (np.abs(dist) < t))[0]
+    return face, slab, sigma
+
+
+def _sag(q: np.ndarray, heights: np.ndarray, radius_m: float) -> float:
+    """How far the face departs from flat over a circle of `radius_m`: half the largest principal
+    curvature of a quadratic fitted to the face, times the radius squared (a sphere of radius R
+    gives r^2 / 2R)."""
+    u, v = q[:, 0], q[:, 1]
+    A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=1)
+    coef, *_ = np.linalg.lstsq(A, heights, rcond=None)
+    H = np.array([[2 * coef[0], coef[1]], [coef[1], 2 * coef[2]]])
+    kappa = float(np.max(np.abs(np.linalg.eigvalsh(H))))
+    return 0.5 * kappa * radius_m ** 2
 
 
 def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_centroid: np.ndarray,
-             params: VacuumParams, viewpoint: np.ndarray | None, com: np.ndarray) -> PlaneCandidate | None:
+             params: VacuumParams, viewpoint: np.ndarray | None, com: np.ndarray,
+             noise_m: float = 0.0) -> PlaneCandidate | None:
     keep = statistical_inliers(face, params.outlier_neighbours, params.outlier_std_ratio)
     face = face[keep]
     if len(face) < max(3, params.min_plane_points // 2):
@@ -138,11 +247,19 @@ def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_c
     diameter = 2 * r
     if diameter < params.threshold_m:
         reasons.append(f"circle {diameter * 100:.2f} cm < {params.threshold_m * 100:.2f} cm")
-    clear = None
+    sag = None
+    if params.check_flatness and len(face) >= 6:
+        sag = _sag(q, (face - centroid) @ normal, params.threshold_m / 2)
+        if sag > params.max_sag_m:
+            reasons.append(f"surface curved: {sag * 1000:.1f} mm from flat over the "
+                           f"{params.threshold_m * 100:.1f} cm circle (at most {params.max_sag_m * 1000:.1f} mm)")
+    clear, blocking = None, np.zeros((0, 3))
     if params.check_clearance:
-        clear = not _blocked(cloud, face_mask, grasp, normal, params)
+        blocking = _blocking(cloud, face_mask, grasp, normal, noise_m, params)
+        clear = len(blocking) == 0
         if not clear:
-            reasons.append(f"object parts within {params.tool_radius_m * 100:.1f} cm above the suction point")
+            reasons.append(f"{len(blocking)} points of the object within {params.tool_radius_m * 100:.1f} cm "
+                           "above the suction point")
     rel = com - grasp
     com_offset = float(np.linalg.norm(rel - (rel @ normal) * normal))
     if params.check_com and com_offset > params.max_com_offset_m:
@@ -153,8 +270,9 @@ def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_c
     return PlaneCandidate(normal=normal, grasp_point=grasp, diameter_m=diameter, hull_diameter_m=2 * hull_r,
                           support_diameter_m=support_d, priority=float(approach @ BASE_Z), inliers=len(face),
                           suitable=not reasons, reasons=reasons, R_base_tool=R, com_offset_m=com_offset,
-                          clear=clear, points=face, hull_points=hull_pts, axes=np.stack([u, v, normal]),
-                          circle_radius_m=r)
+                          clear=clear, margin_m=diameter - params.threshold_m, noise_m=noise_m, sag_m=sag,
+                          points=face, hull_points=hull_pts, axes=np.stack([u, v, normal]),
+                          circle_radius_m=r, blocking_points=blocking)
 
 
 def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, com=None) -> VacuumDecision:
@@ -185,12 +303,15 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
                              params.ransac_max_iterations)
         if plane is None or len(plane.inliers) < params.min_plane_points:
             break
+        face, slab, noise = _grow_face(cloud[remaining], plane, params)
         face_mask = np.zeros(len(cloud), dtype=bool)
-        face_mask[remaining[plane.inliers]] = True
-        candidate = _analyse(cloud[face_mask], cloud, face_mask, cloud_centroid, params, viewpoint, com)
+        face_mask[remaining[face]] = True
+        not_in_way = face_mask.copy()
+        not_in_way[remaining[slab]] = True         # the face's own slabs never block it
+        candidate = _analyse(cloud[face_mask], cloud, not_in_way, cloud_centroid, params, viewpoint, com, noise)
         if candidate is not None:
             planes.append(candidate)
-        remaining = np.setdiff1d(remaining, remaining[plane.inliers], assume_unique=True)
+        remaining = np.setdiff1d(remaining, remaining[slab], assume_unique=True)
     planes.sort(key=lambda p: p.priority)
     if not planes:
         return VacuumDecision(False, 0.0, None, None, [], threshold,
@@ -205,5 +326,6 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
                               points=total, chosen=index)
     p = planes[chosen]
     return VacuumDecision(True, p.diameter_m, p.grasp_point, p.normal, planes, threshold,
-                          f"plane {chosen + 1} of {len(planes)}: circle {p.diameter_m * 100:.2f} cm", points=total,
+                          f"plane {chosen + 1} of {len(planes)}: circle {p.diameter_m * 100:.2f} cm >= "
+                          f"{threshold * 100:.2f} cm (margin {p.margin_m * 100:+.2f} cm)", points=total,
                           chosen=chosen)

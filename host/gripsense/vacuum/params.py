@@ -25,6 +25,17 @@ Beyond the paper (each can be switched off to run the paper's algorithm as print
 - circle = "largest": the largest circle anywhere on the surface instead of at the centre
   of the hull's extents; check_com with max_com_offset_m rejects suction points too far
   from the object's centre of mass (estimated from the cloud) to lift it level.
+- adaptive_noise: every face is judged against the noise it shows. Its inliers grow to
+  face_sigmas = 2.5 robust sigma (a 2 mm-noise face keeps 99 % of its points instead of the
+  55 % a fixed 1.5 mm band keeps, and is not cut into parallel slabs), at most
+  max_face_band_m = 6 mm; points within slab_sigmas = 4 sigma over the face leave the search
+  with it; the clearance tolerance grows to clear_sigmas = 4 sigma; and a blocking obstacle must
+  hold min_block_points = 10 points linked through 5 mm voxels (a stray point or a few flying
+  pixels are not an obstacle; the inner wall of a paper cup above its floor is hundreds).
+- check_flatness / max_sag_m = 1 mm: the face may depart at most this far from flat over the
+  3.4 cm decision circle (half its largest principal curvature times 17 mm squared). A 6.8 cm
+  ball's cap departs 4.2 mm, a 14 cm ball's 2.1 mm, a lying 5 cm cylinder's 5.8 mm; the cup's
+  lip (assumption: a soft 17 mm flat cup conforms to well under 1 mm) would not seal on them.
 """
 
 from __future__ import annotations
@@ -56,15 +67,25 @@ class VacuumParams:
     clearance_tolerance_m: float = 0.005  # points this close above the face do not block
     check_com: bool = False
     max_com_offset_m: float = 0.02
+    adaptive_noise: bool = True
+    face_sigmas: float = 2.5
+    slab_sigmas: float = 4.0
+    clear_sigmas: float = 4.0
+    max_face_band_m: float = 0.006
+    min_block_points: int = 10
+    check_flatness: bool = True
+    max_sag_m: float = 0.001
     seed: int = 0
 
     def __post_init__(self):
         positive = ("suction_diameter_m", "safety_factor", "ransac_distance_m", "tool_radius_m",
-                    "max_com_offset_m", "outlier_std_ratio")
+                    "max_com_offset_m", "outlier_std_ratio", "face_sigmas", "slab_sigmas", "clear_sigmas",
+                    "max_face_band_m", "max_sag_m")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"vacuum parameter {name} = {getattr(self, name)} is invalid: it must be positive")
-        for name in ("max_planes", "ransac_max_iterations", "min_plane_points", "outlier_neighbours"):
+        for name in ("max_planes", "ransac_max_iterations", "min_plane_points", "outlier_neighbours",
+                     "min_block_points"):
             if int(getattr(self, name)) < 1:
                 raise ConfigError(f"vacuum parameter {name} = {getattr(self, name)} is invalid: it must be at least 1")
         if self.circle not in CIRCLES:
@@ -82,7 +103,8 @@ class VacuumParams:
     @classmethod
     def paper(cls, **overrides) -> "VacuumParams":
         """The algorithm exactly as the paper describes it (no support, clearance or CoM checks)."""
-        values = dict(require_support=False, check_clearance=False, check_com=False, circle="hull_centre")
+        values = dict(require_support=False, check_clearance=False, check_com=False, circle="hull_centre",
+                      adaptive_noise=False, check_flatness=False)
         values.update(overrides)
         return cls(**values)
 
