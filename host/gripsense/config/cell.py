@@ -118,6 +118,13 @@ class GripperConfig:
     port: str
     max_grip_force_n: float = 20.0              # summed over the eight FSRs (firmware max_grip_force_mn)
     open_container_max_force_n: float = 4.5     # the same limit for thin-walled open containers (cups)
+    open_width_m: float = 0.100                 # full opening, pad to pad
+    jaw_clearance_m: float = 0.005              # each jaw passes the object by this much
+
+    def jaw(self):
+        """The jaw as the grasp planner sees it (grasp.fit.JawGeometry)."""
+        from gripsense.grasp.fit import JawGeometry
+        return JawGeometry(opening_m=self.open_width_m, clearance_m=self.jaw_clearance_m)
 
 
 @dataclass(frozen=True)
@@ -295,7 +302,12 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
     s = sec("gripper")
     gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"),
                             max_grip_force_n=s.number("max_grip_force_n", 0.5, 80.0),
-                            open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0))
+                            open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0),
+                            open_width_m=s.number("open_width_m", 0.01, 0.5, lo_open=True),
+                            jaw_clearance_m=s.number("jaw_clearance_m", 0.0, 0.05))
+    if 2 * gripper.jaw_clearance_m >= gripper.open_width_m:
+        raise ConfigError(f"{s.where('jaw_clearance_m')}: twice the clearance ({2 * gripper.jaw_clearance_m} m) must be "
+                          f"less than open_width_m ({gripper.open_width_m} m)")
     if gripper.driver == "serial" and not gripper.port:
         raise ConfigError(f"{s.where('port')}: driver 'serial' needs the gripper board's serial port, e.g. '/dev/ttyACM0'")
 

@@ -1,40 +1,116 @@
-"""Where the TCP goes once the orientation is known: the grasp position rule for a cloud.
+"""Where the TCP goes once the orientation is known: the grasp position rule, and the tilt to a leaning top.
 
-The network predicts only the orientation (as in the paper). The position follows the
-annotation rule, measured on the cloud: centred between the extremes, along the TCP x and y
-axes, of the surface the gripper meets first (the points within TOP_BAND_M of it along the
-approach: the top face, a ball's cap, a cup's rim), and along the approach `min(GRASP_DEPTH_M, half the object's depth)` past the
-first surface the gripper meets, the depth being the larger of what the cloud shows along the
+The network predicts the orientation (as in the paper); the position follows the annotation
+rule, measured on the cloud: centred between the extremes, along the TCP x and y axes, of the
+object's top as the gripper meets it first, and along the approach `min(GRASP_DEPTH_M, half
+the object's depth)` past that top, the depth being the larger of what the cloud shows along the
 approach and the top's height above the table (base z = 0, as everywhere in gripsense): a
-camera above a tall block sees only its top face. Robust extremes (percentiles) keep stray depth points out.
+camera above a tall block sees only its top face.
+
+The top is the band of points within TOP_BAND_M of a plane fitted to the highest part of the
+cloud (`top_face`), not of a horizontal level: for an object standing upright that is its top
+face, a ball's cap or a cup's rim, and for a box leaning on an edge it is the whole tilted face,
+whose centre is the body's centre (a horizontal band would take only the face's high edge, up to
+4 cm off). The whole cloud's extremes would lean towards the camera, which sees one side of a
+round object. Every height and extent is a percentile, never a single point.
+
+`align_to_top` turns a top-down grasp onto a top face tilted between MIN_TILT_RAD and
+MAX_TILT_RAD (a box leaning on an edge): the approach along the face's inward normal, the
+closing axis kept as close to the predicted one as the face allows, so the pads close square on
+the body's sides instead of 15° across them.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from gripsense.grasp.annotate import GRASP_DEPTH_M
-from gripsense.grasp.rotations import to_rotation
+from gripsense.grasp.rotations import from_rotation, to_rotation
 
-_LOW, _HIGH = 2.0, 98.0
-# The extremes of the whole cloud are biased: an eye-in-hand camera sees the side facing it,
-# so percentiles of all points lean towards the camera by up to a centimetre.
-TOP_BAND_M = 0.006
+_LOW, _HIGH = 2.0, 98.0          # percentiles for extremes: stray depth points stay out
+_TOP_PERCENTILE = 0.5            # the first surface along the approach (of 100)
+TOP_BAND_M = 0.006               # points this close to the top plane are the top
+TOP_REGION_M = 0.03              # the top plane is fitted to the points this close to the first surface
+TOP_PLANE_TOLERANCE_M = 0.003    # RANSAC threshold of the top plane: 3 sigma of the noise at 0.45 m
+MIN_TOP_SHARE = 0.3              # the plane must hold this share of the top region to be "the top"
+MIN_TILT_RAD = math.radians(4)   # flatter tops are treated as level
+MAX_TILT_RAD = math.radians(25)  # steeper ones are sides, not tops to grip under
+_MIN_BAND_POINTS = 16
 
 
-def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray) -> np.ndarray:
+@dataclass
+class TopFace:
+    """The plane through the highest part of the cloud and the points near it (base frame)."""
+
+    normal: np.ndarray     # unit, pointing up out of the object
+    offset: float          # normal . p + offset = 0 on the plane
+    band: np.ndarray       # (K, 3) points within TOP_BAND_M of the plane
+    share: float           # of the top region's points the plane holds
+
+    @property
+    def tilt_rad(self) -> float:
+        return float(math.acos(min(1.0, abs(self.normal[2]))))
+
+
+def top_face(points_base: np.ndarray, approach: np.ndarray = np.array([0.0, 0.0, -1.0])) -> TopFace | None:
+    """The top face as the gripper coming along `approach` meets it, or None when the top is no plane."""
+    from gripsense.perception.geometry import ransac_plane
+
+    cloud = np.asarray(points_base, dtype=float)
+    along = cloud @ approach
+    first = np.percentile(along, _TOP_PERCENTILE)
+    region = cloud[along <= first + TOP_REGION_M]
+    if len(region) < _MIN_BAND_POINTS:
+        return None
+    plane = ransac_plane(region, TOP_PLANE_TOLERANCE_M, rng=0, confidence=0.999)
+    if plane is None or len(plane.inliers) < MIN_TOP_SHARE * len(region):
+        return None
+    normal, offset = plane.normal, plane.offset
+    if normal @ approach > 0:
+        normal, offset = -normal, -offset
+    band = cloud[np.abs(cloud @ normal + offset) <= TOP_BAND_M]
+    return TopFace(normal, float(offset), band, len(plane.inliers) / len(region))
+
+
+def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | None = None) -> np.ndarray:
     """TCP position (m, base frame) for the grasp orientation q on the cloud."""
     cloud = np.asarray(points_base, dtype=float)
     axes = to_rotation(q_wxyz).as_matrix()          # columns: TCP x, y, z in the base frame
     local = cloud @ axes                            # coordinates along TCP x, y, z
     low = np.percentile(local, _LOW, axis=0)
     high = np.percentile(local, _HIGH, axis=0)
-    first_surface = local[:, 2].min()
-    band = local[local[:, 2] <= np.percentile(local[:, 2], 0.5) + TOP_BAND_M]
-    if len(band) >= 16:
+    first_surface = float(np.percentile(local[:, 2], _TOP_PERCENTILE))
+    if top is None:
+        top = top_face(cloud, axes[:, 2])
+    if top is not None and len(top.band) >= _MIN_BAND_POINTS:
+        band = top.band @ axes
+    else:
+        band = local[local[:, 2] <= first_surface + TOP_BAND_M]
+    if len(band) >= _MIN_BAND_POINTS:
         low[:2] = np.percentile(band[:, :2], _LOW, axis=0)
         high[:2] = np.percentile(band[:, :2], _HIGH, axis=0)
-    top_height = max(0.0, float(cloud[:, 2].max()))
+    top_height = max(0.0, float(np.percentile(cloud[:, 2], 100 - _TOP_PERCENTILE)))
     depth = min(GRASP_DEPTH_M, 0.5 * max(high[2] - first_surface, top_height))
     centre_local = np.array([0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1]), first_surface + depth])
     return axes @ centre_local
+
+
+def align_to_top(q_wxyz: np.ndarray, top: TopFace | None) -> tuple[np.ndarray, bool]:
+    """(q, turned): q turned so that it approaches along the tilted top's inward normal, when the
+    top is tilted between MIN_TILT_RAD and MAX_TILT_RAD and q does not already approach so."""
+    if top is None or not MIN_TILT_RAD <= top.tilt_rad <= MAX_TILT_RAD:
+        return np.asarray(q_wxyz, dtype=float), False
+    R = to_rotation(q_wxyz).as_matrix()
+    approach = -top.normal
+    if R[:, 2] @ approach > math.cos(MIN_TILT_RAD):
+        return np.asarray(q_wxyz, dtype=float), False
+    closing = R[:, 1] - (R[:, 1] @ approach) * approach   # the predicted closing axis, in the face
+    if np.linalg.norm(closing) < 1e-6:
+        return np.asarray(q_wxyz, dtype=float), False
+    closing /= np.linalg.norm(closing)
+    x = np.cross(closing, approach)
+    from scipy.spatial.transform import Rotation
+    return from_rotation(Rotation.from_matrix(np.stack([x, closing, approach], axis=1))), True

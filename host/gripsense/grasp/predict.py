@@ -15,7 +15,9 @@ from gripsense.grasp.annotate import canonical_grasp
 from gripsense.grasp.checkpoint import GraspModel, load_checkpoint
 from gripsense.grasp.dataset import check_cloud, normalise, resample
 from gripsense.grasp.pca import pca_orientation
-from gripsense.grasp.position import grasp_position
+from gripsense.grasp.rotations import to_rotation
+from gripsense.grasp.fit import JawGeometry, narrowest, width_across
+from gripsense.grasp.position import align_to_top, grasp_position, top_face
 
 CHECKPOINT_ENV = "GRIPSENSE_GRASP_CHECKPOINT"   # a path, or "pca" to use the analytic grasp
 BF16_ENV = "GRIPSENSE_GRASP_BF16"                # "1": bfloat16 inference (faster on AMX CPUs, as accurate)
@@ -30,10 +32,14 @@ class GraspPrediction:
     quaternion_wxyz: np.ndarray   # (4,), unit, real part >= 0
     position_m: np.ndarray        # (3,)
     source: str                   # "pointnet2", "pointnet" or "pca"
+    closing_width_m: float = float("nan")   # the object's extent along the closing axis
+    adjustments: tuple[str, ...] = ()       # "narrowest": the predicted axis was too wide for the jaws and the
+                                            # narrowest direction replaced it; "tilt": turned onto a leaning top
 
     def to_dict(self) -> dict:
         return {"quaternion": [float(v) for v in self.quaternion_wxyz],
-                "position": [float(v) for v in self.position_m], "source": self.source}
+                "position": [float(v) for v in self.position_m], "source": self.source,
+                "closing_width_m": round(float(self.closing_width_m), 5), "adjustments": list(self.adjustments)}
 
 
 def shipped_checkpoint() -> Path | None:
@@ -91,12 +97,17 @@ def predict_orientations(model: GraspModel, clouds: np.ndarray, batch_size: int 
     return np.stack([canonical_grasp(v, 2) for v in q])
 
 
-def predict_grasp(points_base, model=None) -> GraspPrediction:
-    """The parallel-jaw grasp for an object's cloud ((N, 3) metres, arm base frame).
+def predict_grasp(points_base, model=None, jaw: JawGeometry = JawGeometry()) -> GraspPrediction:
+    """The parallel-jaw grasp for an object's cleaned cloud ((N, 3) metres, arm base frame).
 
     `model`: None (the configured or shipped PointNet++ checkpoint, PCA if there is none), a
-    checkpoint path, a loaded GraspModel, or "pca".
+    checkpoint path, a loaded GraspModel, or "pca". The orientation is then turned onto a
+    leaning top face (`position.align_to_top`), and when the object is wider along the predicted
+    closing axis than the jaws take (`jaw`), the closing axis moves to the object's narrowest
+    direction; whether the object fits the jaws at all is the caller's decision (`fit.narrowest`).
     """
+    from gripsense.grasp.annotate import top_down_quaternion
+
     cloud = check_cloud(points_base)
     network = resolve_model(model)
     if network is None:
@@ -106,4 +117,15 @@ def predict_grasp(points_base, model=None) -> GraspPrediction:
         sample = resample(cloud, network.config.num_points, np.random.default_rng(_RESAMPLE_SEED))
         q = predict_orientations(network, sample[None])[0]
         source = network.source
-    return GraspPrediction(q, grasp_position(cloud, q), source)
+    adjustments = []
+    axes = to_rotation(q).as_matrix()
+    if width_across(cloud, axes[:, 1], axes[:, 2]) > jaw.max_width_m:
+        q = canonical_grasp(top_down_quaternion(narrowest(cloud)[1]), 2)
+        adjustments.append("narrowest")
+    top = top_face(cloud, to_rotation(q).as_matrix()[:, 2])
+    q, turned = align_to_top(q, top)
+    if turned:
+        adjustments.append("tilt")
+    axes = to_rotation(q).as_matrix()
+    return GraspPrediction(q, grasp_position(cloud, q, top), source, width_across(cloud, axes[:, 1], axes[:, 2]),
+                           tuple(adjustments))

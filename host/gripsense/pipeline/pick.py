@@ -62,7 +62,7 @@ def run_pick(opts: PickOptions, on_rig=None) -> PickResult:
             if on_rig is not None:
                 on_rig(rig)
             perception = _perceive(rig, opts, result, progress)
-            if perception is not None:
+            if perception is not None and perception.tool != "none":
                 _execute(rig, cell, perception, opts, result, progress)
         except GripsenseError as exc:
             result.failure_reason = str(exc)
@@ -103,12 +103,17 @@ def _perceive(rig, opts, result: PickResult, progress) -> Perception | None:
     result.states.append({"name": "initial", "t_s": round(rig.clock.now(), 3),
                           "pose": rig.arm.get_pose().to_dict()})
     try:
-        p = perceive(frame, T_base_camera, result.timings_s, detector=opts.detector, grasp_model=opts.grasp_model)
+        p = perceive(frame, T_base_camera, result.timings_s, detector=opts.detector, grasp_model=opts.grasp_model,
+                     jaw=rig.cell.gripper.jaw())
     except NoObjectFound as exc:
         result.failure_reason = str(exc)
         progress(str(exc))
         return None
     result.vacuum = p.decision.to_dict()
+    if p.tool == "none":                 # nothing can take it: say why, move nothing
+        result.failure_reason = p.reason
+        progress(p.reason)
+        return p
     result.tool = p.tool
     result.grasp_pose = p.grasp_info
     why = (f"flat circle {p.decision.diameter_m * 100:.2f} cm >= {p.decision.threshold_m * 100:.1f} cm"
