@@ -7,15 +7,15 @@ the object's depth)` past that top, the depth being the larger of what the cloud
 approach and the top's height above the table (base z = 0, as everywhere in gripsense): a
 camera above a tall block sees only its top face.
 
-The top is the band of points within TOP_BAND_M of a plane fitted to the highest part of the
-cloud (`top_face`), not of a horizontal level: for an object standing upright that is its top
-face, a ball's cap or a cup's rim, and for a box leaning on an edge it is the whole tilted face,
-whose centre is the body's centre (a horizontal band would take only the face's high edge, up to
-4 cm off). The whole cloud's extremes would lean towards the camera, which sees one side of a
+The top is the band of points within TOP_BAND_M of the first surface along the approach: the top
+face, a ball's cap, a cup's rim. For a box leaning on an edge it is instead the whole leaning face
+(`top_face`, a plane fitted to the highest part of the cloud), whose centre is the body's centre:
+a level band would take only the face's high edge, up to 4 cm off. The whole cloud's extremes would lean towards the camera, which sees one side of a
 round object. Every height and extent is a percentile, never a single point.
 
-`align_to_top` turns a top-down grasp onto a top face tilted between MIN_TILT_RAD and
-MAX_TILT_RAD (a box leaning on an edge): the approach along the face's inward normal, the
+`align_to_top` turns a top-down grasp onto a leaning top: a flat face that holds most of the top
+region, spans 2.5 cm both ways and is tilted between MIN_TILT_RAD and MAX_TILT_RAD (a box
+resting on an edge, not a ball's cap or a pen): the approach along the face's inward normal, the
 closing axis kept as close to the predicted one as the face allows, so the pads close square on
 the body's sides instead of 15° across them.
 """
@@ -36,8 +36,10 @@ TOP_BAND_M = 0.006               # points this close to the top plane are the to
 TOP_REGION_M = 0.03              # the top plane is fitted to the points this close to the first surface
 TOP_PLANE_TOLERANCE_M = 0.003    # RANSAC threshold of the top plane: 3 sigma of the noise at 0.45 m
 MIN_TOP_SHARE = 0.3              # the plane must hold this share of the top region to be "the top"
-MIN_TILT_RAD = math.radians(4)   # flatter tops are treated as level
+MIN_TILT_RAD = math.radians(8)   # flatter tops are treated as level (2 mm noise tilts a 3 cm top by up to 7°)
 MAX_TILT_RAD = math.radians(25)  # steeper ones are sides, not tops to grip under
+TILT_MIN_SHARE = 0.6             # a top leans only when its plane holds most of the top region ...
+TILT_MIN_EXTENT_M = 0.025        # ... and spans this much both ways: a pen's or a ball's cap does not
 _MIN_BAND_POINTS = 16
 
 
@@ -53,6 +55,17 @@ class TopFace:
     @property
     def tilt_rad(self) -> float:
         return float(math.acos(min(1.0, abs(self.normal[2]))))
+
+    @property
+    def leaning(self) -> bool:
+        """A flat top of some size, tilted enough to grip along its normal (a box on an edge)."""
+        if not (MIN_TILT_RAD <= self.tilt_rad <= MAX_TILT_RAD and self.share >= TILT_MIN_SHARE):
+            return False
+        centred = self.band - self.band.mean(axis=0)
+        in_plane = centred - np.outer(centred @ self.normal, self.normal)
+        _, s, vt = np.linalg.svd(in_plane, full_matrices=False)
+        extents = [np.percentile(in_plane @ v, 98) - np.percentile(in_plane @ v, 2) for v in vt[:2]]
+        return min(extents) >= TILT_MIN_EXTENT_M
 
 
 def top_face(points_base: np.ndarray, approach: np.ndarray = np.array([0.0, 0.0, -1.0])) -> TopFace | None:
@@ -85,7 +98,7 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
     first_surface = float(np.percentile(local[:, 2], _TOP_PERCENTILE))
     if top is None:
         top = top_face(cloud, axes[:, 2])
-    if top is not None and len(top.band) >= _MIN_BAND_POINTS:
+    if top is not None and top.leaning and len(top.band) >= _MIN_BAND_POINTS:
         band = top.band @ axes
     else:
         band = local[local[:, 2] <= first_surface + TOP_BAND_M]
@@ -100,8 +113,8 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
 
 def align_to_top(q_wxyz: np.ndarray, top: TopFace | None) -> tuple[np.ndarray, bool]:
     """(q, turned): q turned so that it approaches along the tilted top's inward normal, when the
-    top is tilted between MIN_TILT_RAD and MAX_TILT_RAD and q does not already approach so."""
-    if top is None or not MIN_TILT_RAD <= top.tilt_rad <= MAX_TILT_RAD:
+    top leans (`TopFace.leaning`) and q does not already approach so."""
+    if top is None or not top.leaning:
         return np.asarray(q_wxyz, dtype=float), False
     R = to_rotation(q_wxyz).as_matrix()
     approach = -top.normal

@@ -106,8 +106,6 @@ def predict_grasp(points_base, model=None, jaw: JawGeometry = JawGeometry()) -> 
     closing axis than the jaws take (`jaw`), the closing axis moves to the object's narrowest
     direction; whether the object fits the jaws at all is the caller's decision (`fit.narrowest`).
     """
-    from gripsense.grasp.annotate import top_down_quaternion
-
     cloud = check_cloud(points_base)
     network = resolve_model(model)
     if network is None:
@@ -117,6 +115,16 @@ def predict_grasp(points_base, model=None, jaw: JawGeometry = JawGeometry()) -> 
         sample = resample(cloud, network.config.num_points, np.random.default_rng(_RESAMPLE_SEED))
         q = predict_orientations(network, sample[None])[0]
         source = network.source
+    return finish_grasp(cloud, q, source, jaw)
+
+
+def finish_grasp(cloud: np.ndarray, q_wxyz: np.ndarray, source: str, jaw: JawGeometry = JawGeometry()) -> GraspPrediction:
+    """A predicted orientation made into a grasp the jaws can make: the closing axis moved to the
+    object's narrowest direction when the object is wider than the jaws take along it, turned onto a
+    leaning top face, and the position rule applied."""
+    from gripsense.grasp.annotate import top_down_quaternion
+
+    q = np.asarray(q_wxyz, dtype=float)
     adjustments = []
     axes = to_rotation(q).as_matrix()
     if width_across(cloud, axes[:, 1], axes[:, 2]) > jaw.max_width_m:
