@@ -1,4 +1,8 @@
-"""Figures like the paper's Fig. 3: the object cloud, its candidate planes, the hull and the circle."""
+"""Figures like the paper's Fig. 3: the object cloud, its candidate planes, the hull and the circle.
+
+Each panel says the verdict and its margin in a short title, the reason in one line below the
+axes, and marks in black crosses any points that stand in the tool's way above the suction point.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,25 @@ import numpy as np
 from gripsense.vacuum.decision import VacuumDecision
 
 PLANE_COLOURS = ("tab:green", "tab:orange", "tab:purple")
+
+
+def verdict_line(decision: VacuumDecision) -> str:
+    """A few words: the verdict, the circle and its margin, or what stopped the cup."""
+    if decision.suitable:
+        return f"vacuum, {decision.diameter_m * 100:.1f} cm ({decision.margin_m * 100:+.1f} cm)"
+    plane = decision.planes[decision.chosen] if decision.chosen is not None else None
+    if plane is None:
+        return "no vacuum: no plane"
+    causes = [word for word, key in (("blocked", "above the suction point"), ("curved", "curved"),
+                                     ("off centre", "centre of mass")) if any(key in r for r in plane.reasons)]
+    if decision.margin_m < 0:
+        causes.insert(0, f"{decision.diameter_m * 100:.1f} cm ({decision.margin_m * 100:+.1f} cm)")
+    return "no vacuum: " + ", ".join(causes or ["unsuitable"])
+
+
+def _wrap(text: str, width: int) -> str:
+    import textwrap
+    return "\n".join(textwrap.wrap(text, width)[:4])
 
 
 def draw_decision(ax, points: np.ndarray, decision: VacuumDecision, title: str | None = None,
@@ -37,8 +60,14 @@ def draw_decision(ax, points: np.ndarray, decision: VacuumDecision, title: str |
         ax.plot(*(circle.T * mm), c="red" if decision.suitable else "blue", lw=2)
         tip = plane.grasp_point + 0.03 * n
         ax.plot(*(np.stack([plane.grasp_point, tip]).T * mm), c="k", lw=1.5)
-    verdict = "suitable" if decision.suitable else "unsuitable"
-    ax.set_title(f"{title + ': ' if title else ''}{decision.diameter_m * 100:.2f} cm, {verdict}", fontsize=9)
+    chosen = decision.planes[decision.chosen] if decision.chosen is not None else None
+    if chosen is not None and len(chosen.blocking_points):
+        b = chosen.blocking_points
+        ax.scatter(*(b.T * mm), s=8, c="k", marker="x", depthshade=False, label="in the tool's way")
+        ax.legend(fontsize=6, loc="lower left")
+    head = f"{title}: " if title else ""
+    ax.set_title(f"{head}{verdict_line(decision)}", fontsize=9)
+    ax.text2D(0.5, 1.0, _wrap(decision.reason, 60), transform=ax.transAxes, ha="center", va="top", fontsize=6)
     ax.set_xlabel("x mm", fontsize=7)
     ax.set_ylabel("y mm", fontsize=7)
     ax.set_zlabel("z mm", fontsize=7)
@@ -60,7 +89,7 @@ def plot_decisions(items: Sequence[tuple[str, np.ndarray, VacuumDecision]], path
     import matplotlib.pyplot as plt
 
     n = len(items)
-    fig = plt.figure(figsize=(3.2 * n, 3.6))
+    fig = plt.figure(figsize=(3.2 * n, 4.0))
     for i, (title, points, decision) in enumerate(items):
         ax = fig.add_subplot(1, n, i + 1, projection="3d")
         draw_decision(ax, points, decision, title)
