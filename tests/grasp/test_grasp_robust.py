@@ -111,3 +111,19 @@ def test_the_paper_ball_still_gets_a_jaw_grasp():
     p = perceive(f, f.truth.T_base_camera, {}, mask=f.truth.mask, grasp_model="pca")
     assert p.tool == "parallel" and p.grasp is not None
     assert p.grasp_info["closing_width_m"] == pytest.approx(0.068, abs=0.006)
+
+
+def test_cli_predict_filters_the_cloud_and_plots_the_jaws(tmp_path, capsys):
+    import json
+
+    from gripsense.cli import main
+
+    cloud = _box_surface((0.10, 0.05, 0.06), np.eye(3), np.array([0.3, 0.0, 0.0]), noise=0.001)
+    ring = np.c_[np.random.default_rng(0).uniform(0.24, 0.36, 500), np.random.default_rng(1).uniform(-0.04, 0.04, 500),
+                 np.zeros(500)]
+    np.save(tmp_path / "c.npy", np.vstack([cloud, ring]))
+    assert main(["grasp", "predict", "--cloud", str(tmp_path / "c.npy"), "--checkpoint", "pca", "--json",
+                 "--plot", str(tmp_path / "g.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["closing_width_m"] == pytest.approx(0.05, abs=0.004)      # the ring did not widen it
+    assert (tmp_path / "g.png").stat().st_size > 10_000

@@ -87,3 +87,16 @@ def test_margin_is_reported_in_json():
     d = check(clean_object_cloud(_box_cloud()).points).to_dict()
     assert d["margin_m"] == pytest.approx(d["diameter_m"] - d["threshold_m"], abs=1e-5)
     assert {"margin_m", "noise_m", "sag_m", "blocking_points"} <= set(d["planes"][0])
+
+
+def test_plot_title_says_what_stopped_the_cup(tmp_path):
+    from gripsense.vacuum.plot import plot_decisions, verdict_line
+
+    cloud = clean_object_cloud(_box_cloud()).points
+    post = np.random.default_rng(2).normal([0.28, 0.0, 0.09], [0.004, 0.004, 0.01], (300, 3))
+    blocked = check(np.vstack([cloud, post]), VacuumParams(max_planes=1))
+    assert verdict_line(blocked) == "no vacuum: blocked"
+    assert verdict_line(check(cloud)).startswith("vacuum, 8.")
+    small = check(clean_object_cloud(_box_cloud(size=(0.03, 0.03, 0.03), spacing=0.001)).points)
+    assert verdict_line(small).startswith("no vacuum: ") and "(-" in verdict_line(small)
+    assert plot_decisions([("box", cloud, blocked)], tmp_path / "v.png").stat().st_size > 10_000

@@ -166,7 +166,11 @@ def _run_eval(args):
 def _setup_predict(p):
     p.add_argument("--cloud", required=True, type=Path, help=".npy (N x 3, metres, base frame) or .ply")
     p.add_argument("--checkpoint", default=None, help="model file, or 'pca' (default: the shipped checkpoint)")
-    p.add_argument("--json", action="store_true", help="print {quaternion [w,x,y,z], position [x,y,z] m, source}")
+    p.add_argument("--json", action="store_true",
+                   help="print {quaternion [w,x,y,z], position [x,y,z] m, source, closing_width_m, adjustments}")
+    p.add_argument("--plot", metavar="PNG", help="draw the cloud, the jaws and the closing axis")
+    p.add_argument("--no-filter", action="store_true",
+                   help="use the cloud as it is (default: the table ring, stray points and specks are removed first)")
 
 
 def _run_predict(args):
@@ -175,7 +179,14 @@ def _run_predict(args):
     from gripsense.perception.pointcloud import load_cloud
     if not args.cloud.is_file():
         raise InputError(f"cloud file {args.cloud}: no such file; save one as .npy (N x 3, metres)")
-    prediction = predict_grasp(load_cloud(args.cloud), args.checkpoint)
+    cloud = load_cloud(args.cloud)
+    if not args.no_filter:
+        from gripsense.perception.cloud_filter import clean_object_cloud
+        cloud = clean_object_cloud(cloud).points
+    prediction = predict_grasp(cloud, args.checkpoint)
+    if args.plot:
+        from gripsense.grasp.plots import plot_grasp
+        print(f"plot written to {plot_grasp(cloud, prediction, args.plot)}", file=sys.stderr)
     if args.json:
         print(json.dumps(prediction.to_dict()))
     else:
