@@ -44,6 +44,8 @@ def _setup_vacuum_check(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the decision as JSON")
     p.add_argument("--plot", metavar="PNG", help="draw the cloud, planes, hull and circle (like the paper's Fig. 3)")
     p.add_argument("--viewpoint", metavar="X,Y,Z", help="camera position in the base frame, to orient normals")
+    p.add_argument("--no-filter", action="store_true",
+                   help="judge the cloud as it is (default: the table ring, stray points and specks are removed first)")
     _add_vacuum_options(p)
 
 
@@ -60,12 +62,16 @@ def _run_vacuum_check(args) -> int:
             assert len(viewpoint) == 3
         except (ValueError, AssertionError):
             raise InputError(f"--viewpoint {args.viewpoint!r} is not X,Y,Z in metres") from None
+    if not args.no_filter and not args.paper:
+        from gripsense.perception.cloud_filter import clean_object_cloud
+        points = clean_object_cloud(points).points
     decision = check(points, params, viewpoint=viewpoint)
     if args.json:
         print(decision.to_json())
     else:
         verdict = "vacuum" if decision.suitable else "parallel jaw"
-        print(f"{verdict}: circle {decision.diameter_m * 100:.2f} cm (threshold {decision.threshold_m * 100:.2f} cm), "
+        print(f"{verdict}: circle {decision.diameter_m * 100:.2f} cm (threshold {decision.threshold_m * 100:.2f} cm, "
+              f"margin {decision.margin_m * 100:+.2f} cm), "
               f"{len(decision.planes)} plane(s), {decision.points} points; {decision.reason}")
         if decision.grasp_point is not None:
             g, n = decision.grasp_point, decision.normal
