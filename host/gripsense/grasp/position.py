@@ -1,8 +1,9 @@
 """Where the TCP goes once the orientation is known: the grasp position rule, and the tilt to a leaning top.
 
 The network predicts the orientation (as in the paper); the position follows the annotation
-rule, measured on the cloud: centred between the extremes, along the TCP x and y axes, of the
-object's top as the gripper meets it first, and along the approach `min(GRASP_DEPTH_M, half
+rule, measured on the cloud: centred, along the closing axis (TCP y), between the extremes of the
+object's top as the gripper meets it first and, along the pads' width (TCP x), under the top's
+centroid, and along the approach `min(GRASP_DEPTH_M, half
 the object's depth)` past that top, the depth being the larger of what the cloud shows along the
 approach and the top's height above the table (base z = 0, as everywhere in gripsense): a
 camera above a tall block sees only its top face.
@@ -41,6 +42,7 @@ MAX_TILT_RAD = math.radians(25)  # steeper ones are sides, not tops to grip unde
 TILT_MIN_SHARE = 0.6             # a top leans only when its plane holds most of the top region ...
 TILT_MIN_EXTENT_M = 0.025        # ... and spans this much both ways: a pen's or a ball's cap does not
 _MIN_BAND_POINTS = 16
+PAD_HALF_WIDTH_M = 0.015         # pads 30 mm wide (emulator.physics)
 
 
 @dataclass
@@ -102,12 +104,22 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
         band = top.band @ axes
     else:
         band = local[local[:, 2] <= first_surface + TOP_BAND_M]
+    along_pads = 0.5 * (low[0] + high[0])
     if len(band) >= _MIN_BAND_POINTS:
         low[:2] = np.percentile(band[:, :2], _LOW, axis=0)
         high[:2] = np.percentile(band[:, :2], _HIGH, axis=0)
+        # Along the pads' width the grasp goes under the top's centroid (a body gripped beside its
+        # centroid tips between the pads: an L shape's is not at its extremes' midpoint); along the
+        # closing axis the closing jaws centre the body themselves, between its extremes.
+        inside = np.all((band[:, :2] >= low[:2]) & (band[:, :2] <= high[:2]), axis=1)
+        along_pads = float(band[inside, 0].mean()) if inside.any() else 0.5 * (low[0] + high[0])
+        # Along the closing axis, the extremes of what lies between the pads (their 30 mm strip).
+        strip = band[np.abs(band[:, 0] - along_pads) <= PAD_HALF_WIDTH_M]
+        if len(strip) >= _MIN_BAND_POINTS:
+            low[1], high[1] = np.percentile(strip[:, 1], [_LOW, _HIGH])
     top_height = max(0.0, float(np.percentile(cloud[:, 2], 100 - _TOP_PERCENTILE)))
     depth = min(GRASP_DEPTH_M, 0.5 * max(high[2] - first_surface, top_height))
-    centre_local = np.array([0.5 * (low[0] + high[0]), 0.5 * (low[1] + high[1]), first_surface + depth])
+    centre_local = np.array([along_pads, 0.5 * (low[1] + high[1]), first_surface + depth])
     return axes @ centre_local
 
 

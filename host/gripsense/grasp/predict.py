@@ -107,6 +107,10 @@ def predict_grasp(points_base, model=None, jaw: JawGeometry = JawGeometry()) -> 
     direction; whether the object fits the jaws at all is the caller's decision (`fit.narrowest`).
     """
     cloud = check_cloud(points_base)
+    if isinstance(model, str) and model.lower() == "narrowest":
+        from gripsense.grasp.annotate import top_down_quaternion
+        q = canonical_grasp(top_down_quaternion(narrowest(cloud)[1]), 2)
+        return finish_grasp(cloud, q, "narrowest", jaw)
     network = resolve_model(model)
     if network is None:
         q = pca_orientation(cloud)

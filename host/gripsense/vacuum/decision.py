@@ -209,6 +209,10 @@ def _sag(q: np.ndarray, heights: np.ndarray, radius_m: float) -> float:
     u, v = q[:, 0], q[:, 1]
     A = np.stack([u * u, u * v, v * v, u, v, np.ones_like(u)], axis=1)
     coef, *_ = np.linalg.lstsq(A, heights, rcond=None)
+    resid = heights - A @ coef
+    keep = np.abs(resid) <= 3.0 * 1.4826 * np.median(np.abs(resid)) + 1e-9   # once more without the stragglers
+    if 6 <= keep.sum() < len(keep):
+        coef, *_ = np.linalg.lstsq(A[keep], heights[keep], rcond=None)
     H = np.array([[2 * coef[0], coef[1]], [coef[1], 2 * coef[2]]])
     kappa = float(np.max(np.abs(np.linalg.eigvalsh(H))))
     return 0.5 * kappa * radius_m ** 2
@@ -248,8 +252,11 @@ def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_c
     if diameter < params.threshold_m:
         reasons.append(f"circle {diameter * 100:.2f} cm < {params.threshold_m * 100:.2f} cm")
     sag = None
-    if params.check_flatness and len(face) >= 6:
-        sag = _sag(q, (face - centroid) @ normal, params.threshold_m / 2)
+    near = np.linalg.norm(q - centre2d, axis=1) <= params.threshold_m / 2
+    if params.check_flatness and near.sum() >= 6:
+        # Flat where the cup would sit: the decision circle about the suction point, not the whole
+        # face (a bottle's flat cap within a noisy band that reaches its shoulder).
+        sag = _sag(q[near], ((face - centroid) @ normal)[near], params.threshold_m / 2)
         if sag > params.max_sag_m:
             reasons.append(f"surface curved: {sag * 1000:.1f} mm from flat over the "
                            f"{params.threshold_m * 100:.1f} cm circle (at most {params.max_sag_m * 1000:.1f} mm)")

@@ -59,7 +59,7 @@ class VacuumParams:
     max_points: int | None = 20000
     outlier_neighbours: int = 20
     outlier_std_ratio: float = 2.0
-    circle: str = "hull_centre"           # the paper's: centre of the hull's x/y extents
+    circle: str = "largest"               # the largest circle on measured surface (the paper: "hull_centre")
     require_support: bool = True
     support_cell_m: float | None = None   # None: cells holding six points on average
     check_clearance: bool = True
