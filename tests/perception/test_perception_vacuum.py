@@ -119,7 +119,7 @@ def test_largest_circle_option_finds_room_the_hull_centre_misses():
     big = _rect(0.10, 0.10)
     notch = (big[:, 0] > 0.0) & (big[:, 1] > -0.01)
     face = big[~notch]
-    centre = check(face)
+    centre = check(face, VacuumParams(circle="hull_centre"))
     largest = check(face, VacuumParams(circle="largest"))
     assert largest.suitable and largest.diameter_m > centre.diameter_m + 0.01
     # The largest disc fits in the corner where the two arms meet (about 5.5 cm).

@@ -49,6 +49,7 @@ def largest_in_hull(hull: ConvexHull) -> tuple[np.ndarray, float]:
 
 
 OCCUPANCY = 6.0    # mean points per support-grid cell
+LARGEST_TOLERANCE_M = 0.002   # discs this close to the largest radius are as good: take the central one
 
 
 class SupportGrid:
@@ -86,8 +87,13 @@ class SupportGrid:
             return 0.0
         return float(self.radius_m[i, j])
 
-    def largest(self, hull: ConvexHull) -> tuple[np.ndarray, float]:
-        """Centre and radius of the largest disc of measured surface that also lies inside `hull`."""
+    def largest(self, hull: ConvexHull, prefer: np.ndarray | None = None,
+                tolerance_m: float = LARGEST_TOLERANCE_M) -> tuple[np.ndarray, float]:
+        """Centre and radius of the largest disc of measured surface that also lies inside `hull`.
+
+        Discs within `tolerance_m` of the largest count as equal, and of those the one nearest
+        `prefer` (the face's centroid: the cup then pulls nearest the centre of mass) wins: a
+        rectangle's largest discs slide along its length, and the middle one is the grasp."""
         rows, cols = np.nonzero(self.radius_m > 0)
         if len(rows) == 0:
             return extents_centre(hull), 0.0
@@ -95,4 +101,7 @@ class SupportGrid:
         slack = -(centres @ hull.equations[:, :2].T + hull.equations[:, 2]).min(axis=1)
         r = np.minimum(self.radius_m[rows, cols], np.maximum(slack, 0.0))
         k = int(np.argmax(r))
+        if prefer is not None:
+            near_best = np.nonzero(r >= r[k] - tolerance_m)[0]
+            k = int(near_best[np.argmin(np.linalg.norm(centres[near_best] - prefer, axis=1))])
         return centres[k], float(r[k])

@@ -243,7 +243,7 @@ def _analyse(face: np.ndarray, cloud: np.ndarray, face_mask: np.ndarray, cloud_c
     if params.require_support and hull is not None:
         grid = circles.SupportGrid(q, params.support_cell_m, hull.volume)
         if params.circle == "largest":
-            centre2d, r = grid.largest(hull)
+            centre2d, r = grid.largest(hull, prefer=np.zeros(2))     # q is centred on the face centroid
         else:
             r = min(hull_r, grid.radius_at(centre2d))
         support_d = 2 * r
