@@ -13,9 +13,10 @@ from dataclasses import dataclass, asdict
 
 from gripsense.errors import InputError
 
-# Shapes the renderers and physics understand. Every object's local frame has its origin at the
-# centre of its base on the table, z up.
-SHAPES = ("sphere", "cylinder", "frustum", "box")
+# Shapes the renderers understand (the physics knows the first four). Every object's local frame
+# has its origin at the centre of its base, z up. bottle, prism and plate come from the
+# parametric family (`gripsense.family`); the catalogue's bottle is a cylinder.
+SHAPES = ("sphere", "cylinder", "frustum", "box", "bottle", "prism", "plate")
 
 
 @dataclass(frozen=True)
@@ -24,6 +25,11 @@ class ObjectSpec:
 
     sphere: radius_m. cylinder: radius_m, height_m. frustum (cup, open top):
     radius_m (top rim), bottom_radius_m, height_m. box: size_m = (x, y, z).
+    bottle: radius_m (body), height_m (to the cap's top), neck_radius_m (neck and cap),
+    neck_height_m, shoulder_height_m (the cone from body to neck). prism: a regular `sides`-gon
+    of circumradius radius_m (first vertex on +x), height_m. plate: radius_m (rim),
+    bottom_radius_m (the flat centre and the foot), height_m (the rim's top).
+    `family` names the parametric family an object was drawn from ("" for the catalogue).
     """
 
     name: str
@@ -37,6 +43,11 @@ class ObjectSpec:
     bottom_radius_m: float = 0.0
     height_m: float = 0.0
     size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    neck_radius_m: float = 0.0
+    neck_height_m: float = 0.0
+    shoulder_height_m: float = 0.0
+    sides: int = 0
+    family: str = ""
 
     @property
     def top_height_m(self) -> float:

@@ -1,11 +1,12 @@
-"""A simulated eye-in-hand D435i: ray-cast renders of the catalogue objects on a table, seeded.
+"""A simulated eye-in-hand D435i: ray-cast renders of objects on a table, seeded.
 
-The scene is the arm's base frame with the table top at z = 0. Each pixel's ray is cast
-against the table and the objects' analytic surfaces (`camera.shapes`); the depth then gets
-what a RealSense adds: stereo noise that grows with the square of the distance, 1 mm
-quantisation, invalid pixels along depth edges and in the stereo shadow left of near
-objects, and a few random drop-outs. The frame carries the truth (mask and pose) of the
-target object. Camera convention: OpenCV / RealSense (x right, y down, z forward), metres.
+The scene is the arm's base frame with the table top at z = 0. Objects rest upright, lying,
+inverted or tilted on an edge (`Placement`). Each pixel's ray is cast against the table and
+the objects' analytic surfaces (`camera.shapes`); the depth then gets what a RealSense adds
+(`camera.sensor`: stereo noise that grows with the square of the distance, 1 mm quantisation,
+holes and flying pixels along depth edges, the stereo and projector shadows left of near
+objects, stray points, drop-outs). The frame carries the truth (mask and pose) of the target
+object. Camera convention: OpenCV / RealSense (x right, y down, z forward), metres.
 """
 
 from __future__ import annotations
@@ -28,22 +29,53 @@ from gripsense.objects import ObjectSpec
 DEFAULT_AREA = ((0.22, 0.34), (-0.12, 0.12))
 
 
+REST_POSES = ("upright", "lying", "inverted")
+
+
 @dataclass(frozen=True)
 class Placement:
-    """An object standing on the table: its base centre at (x_m, y_m, 0), rotated yaw_rad about z."""
+    """An object on the table: at (x_m, y_m), turned yaw_rad about z, in a rest pose.
+
+    rest: "upright" (as it stands), "lying" (on its side, its axis horizontal) or "inverted"
+    (upside down); tilt_rad then tips it about the horizontal axis at tilt_azimuth_rad (from
+    its yawed x axis), so it rests on an edge. `T_base_object` puts the lowest point on the
+    table (z = 0); (x_m, y_m) is where the midpoint of its local z extent lies, which for an
+    upright object is its base centre (`camera.shapes.rest_transform`).
+    """
 
     spec: ObjectSpec
     x_m: float
     y_m: float
     yaw_rad: float = 0.0
+    rest: str = "upright"
+    tilt_rad: float = 0.0
+    tilt_azimuth_rad: float = 0.0
+
+    def __post_init__(self):
+        if self.rest not in REST_POSES:
+            raise InputError(f"unknown rest pose {self.rest!r} for {self.spec.name}: use one of {', '.join(REST_POSES)}")
+        if not 0.0 <= self.tilt_rad < np.pi / 2:
+            raise InputError(f"tilt {self.tilt_rad} rad for {self.spec.name}: give 0 <= tilt_rad < pi/2")
+
+    @property
+    def upright(self) -> bool:
+        """Standing on its base, untilted (the only pose before issue 11)."""
+        return self.rest == "upright" and self.tilt_rad == 0.0
 
     @property
     def T_base_object(self) -> np.ndarray:
+        if not self.upright:
+            return shapes.rest_transform(self.spec, self.x_m, self.y_m, self.yaw_rad, self.rest,
+                                         self.tilt_rad, self.tilt_azimuth_rad)
         c, s = np.cos(self.yaw_rad), np.sin(self.yaw_rad)
         T = np.eye(4)
         T[:2, :2] = [[c, -s], [s, c]]
         T[:2, 3] = self.x_m, self.y_m
         return T
+
+    def geometry(self) -> "shapes.PlacedGeometry":
+        """Top height, footprint, body axes and extents of the placed object (`shapes.placed_geometry`)."""
+        return shapes.placed_geometry(self.spec, self.T_base_object)
 
 
 def random_placement(spec: ObjectSpec, rng: np.random.Generator | int,
@@ -140,7 +172,7 @@ def render(placements: Sequence[Placement], T_base_camera: np.ndarray, intrinsic
         candidates = np.nonzero(b * b - (oc @ oc - rad * rad) >= 0)[0]
         if len(candidates) == 0:
             continue
-        t, n_local = shapes.intersect(placement.spec, o_local, d_local[candidates])
+        t, n_local = shapes.intersect(placement.spec, o_local, d_local[candidates], closed=not placement.upright)
         closer = t < t_best[candidates]
         hit = candidates[closer]
         t_best[hit] = t[closer]
@@ -175,45 +207,50 @@ def add_depth_noise(depth_m: np.ndarray, incidence_cos: np.ndarray, rng: np.rand
 class SyntheticCamera(Camera):
     """A camera that renders `placement` (the target) and optional distractors `others`, seeded.
 
+    `sensor` is the depth error model (None: `SensorModel()`, the nominal D435i; see
+    `camera.sensor.SENSOR_CONDITIONS`); `noise=False` gives the exact depth whatever `sensor` is.
     Frame k of a camera built with the same arguments is the same on every run.
     """
 
     def __init__(self, placement: Placement, T_base_camera: np.ndarray, seed: int,
                  intrinsics: Intrinsics = D435I_COLOR_640X480, noise: bool = True,
-                 others: Sequence[Placement] = (), table_rgb: tuple[int, int, int] = (150, 140, 125)):
+                 others: Sequence[Placement] = (), table_rgb: tuple[int, int, int] = (150, 140, 125),
+                 sensor: SensorModel | None = None):
         self.placement = placement
         self.others = tuple(others)
         self.T_base_camera = np.asarray(T_base_camera, dtype=float)
         if self.T_base_camera.shape != (4, 4):
             raise InputError(f"T_base_camera has shape {self.T_base_camera.shape}: expected 4x4")
+        if sensor is not None and not isinstance(sensor, SensorModel):
+            raise InputError(f"sensor must be a camera.sensor.SensorModel (or None for the nominal D435i), "
+                             f"got {type(sensor).__name__}")
         self.intrinsics = intrinsics
         self.noise = noise
+        self.sensor = SensorModel() if sensor is None else sensor
         self.table_rgb = table_rgb
         self._seed = seed
         self._count = 0
         self._closed = False
 
-    def capture(self) -> Frame:
+    def _render(self) -> tuple[Frame, np.ndarray]:
         if self._closed:
             raise InputError("synthetic camera is closed: create a new one to capture again")
         rng = np.random.default_rng([self._seed, self._count])
         r = render((self.placement, *self.others), self.T_base_camera, self.intrinsics, rng, self.table_rgb)
-        depth = add_depth_noise(r.depth_m, r.incidence_cos, rng) if self.noise else r.depth_m
+        depth = apply_sensor(r.depth_m, r.incidence_cos, rng, self.sensor, image_focal_px=self.intrinsics.fx) \
+            if self.noise else r.depth_m
         truth = SceneTruth(mask=r.ids == 0, T_base_object=self.placement.T_base_object,
                            object_name=self.placement.spec.name, T_base_camera=self.T_base_camera.copy())
         frame = Frame(r.color_rgb, depth, self.intrinsics, timestamp_s=self._count / 30.0, truth=truth)
         self._count += 1
-        return frame
+        return frame, r.ids
+
+    def capture(self) -> Frame:
+        return self._render()[0]
 
     def capture_instances(self) -> tuple[Frame, np.ndarray]:
         """A frame plus the per-pixel placement index (0 target, 1.. others, -1 table)."""
-        rng = np.random.default_rng([self._seed, self._count])
-        r = render((self.placement, *self.others), self.T_base_camera, self.intrinsics, rng, self.table_rgb)
-        depth = add_depth_noise(r.depth_m, r.incidence_cos, rng) if self.noise else r.depth_m
-        truth = SceneTruth(r.ids == 0, self.placement.T_base_object, self.placement.spec.name,
-                           self.T_base_camera.copy())
-        self._count += 1
-        return Frame(r.color_rgb, depth, self.intrinsics, (self._count - 1) / 30.0, truth), r.ids
+        return self._render()
 
     def close(self) -> None:
         self._closed = True
