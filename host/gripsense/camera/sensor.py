@@ -59,11 +59,11 @@ class SensorModel:
     shadow: bool = True             # the stereo shadow left of near objects (D400 datasheet: depth is referenced to the left imager)
     shadow_focal_px: float | None = None  # focal length (px) of the image the shadows are drawn in; None: the image's own
     shadow_method: str = "zbuffer"  # "zbuffer": what the offset viewpoint really sees; "ordering": the rule before issue 11
-    projector_offset_m: float = 0.025  # assumption: the D435's projector sits between the imagers (Intel, "Projectors for D400", Fig. 1); 25 mm toward the right imager
+    projector_offset_m: float = 0.025  # assumption: between the imagers as on the D435's front (placement: Intel, "Projectors for D400", Fig. 1); 25 mm, midway
     projector_shadow_hole_p: float = 0.5  # assumption: share of unlit background pixels that fail (the table's own texture saves the rest)
     stray_p: float = 0.002          # assumption: 0.2 % of pixels with a false match in front of the surface (0.1-0.3 % seen in the issue's clouds)
     dropout_p: float = 0.002        # assumption: random invalid pixels
-    min_depth_m: float = 0.17       # D435i minimum depth at 640x480 (Intel tuning guide: MinZ scales with resolution; ~0.17 m at 640x480)
+    min_depth_m: float = 0.17       # assumption: the D435i's minimum depth at 640x480 (Intel's tuning guide: MinZ shrinks with the resolution)
     max_depth_m: float = 6.0        # assumption: beyond the working range; never reached on a table
 
     def __post_init__(self):
@@ -137,25 +137,36 @@ def _occluded(z: np.ndarray, valid: np.ndarray, focal_px: float, offset_m: float
     # a nearer surface covers the bin it lands in.
     sub = 2
     X = x * sub
-    pair = valid[:, :-1] & valid[:, 1:] & (np.abs(z[:, 1:] - z[:, :-1]) < jump_m)
-    rows = np.broadcast_to(np.arange(H)[:, None], z.shape)
-    b0 = np.ceil(np.concatenate([X[valid] - sub / 2, np.minimum(X[:, :-1], X[:, 1:])[pair]])).astype(np.int64)
-    b1 = np.floor(np.concatenate([X[valid] + sub / 2, np.maximum(X[:, :-1], X[:, 1:])[pair]])).astype(np.int64)
-    depth = np.concatenate([z[valid], np.minimum(z[:, :-1], z[:, 1:])[pair]])
-    row = np.concatenate([rows[valid], rows[:, :-1][pair]])
+    zz = np.where(valid, z, np.inf)
+    # Only a surface more than jump_m nearer than the farthest point of its row can cover
+    # anything, and only a point more than jump_m beyond the nearest can be covered.
+    row_far = np.where(valid, z, -np.inf).max(axis=1, keepdims=True)
+    row_near = zz.min(axis=1, keepdims=True)
+    occluder = valid & (z < row_far - jump_m)
+    pair = (occluder[:, :-1] | occluder[:, 1:]) & valid[:, :-1] & valid[:, 1:] & (np.abs(z[:, 1:] - z[:, :-1]) < jump_m)
+    rows = np.broadcast_to(np.arange(H)[:, None] * (W * sub), z.shape)
+    b0 = np.ceil(np.concatenate([X[occluder] - sub / 2, np.minimum(X[:, :-1], X[:, 1:])[pair]])).astype(np.int64)
+    b1 = np.floor(np.concatenate([X[occluder] + sub / 2, np.maximum(X[:, :-1], X[:, 1:])[pair]])).astype(np.int64)
+    depth = np.concatenate([z[occluder], np.minimum(z[:, :-1], z[:, 1:])[pair]])
+    base = np.concatenate([rows[occluder], rows[:, :-1][pair]])
+    keep = b1 >= b0
+    b0, b1, depth, base = b0[keep], b1[keep], depth[keep], base[keep]
     zbuf = np.full(H * W * sub, np.inf)
-    span = b1 - b0
-    for k in range(int(span.max(initial=-1)) + 1):
-        sel = span >= k
-        b = b0[sel] + k
+
+    def cover(b0, b1, depth, base, k):
+        b = np.minimum(b0 + k, b1)                      # short spans repeat their last bin (harmless)
         inside = (b >= 0) & (b < W * sub)
-        np.minimum.at(zbuf, row[sel][inside] * (W * sub) + b[inside], depth[sel][inside])
-    zbuf = zbuf.reshape(H, W * sub)
+        np.minimum.at(zbuf, (base + b)[inside], depth[inside])
+
+    for k in range(3):                                  # a pixel and most pairs span at most 3 bins
+        cover(b0, b1, depth, base, k)
+    steep = b1 - b0 > 2
+    for k in range(3, int((b1 - b0).max(initial=0)) + 1):
+        cover(b0[steep], b1[steep], depth[steep], base[steep], k)
     bx = np.rint(X).astype(np.int64)
-    inside = valid & (bx >= 0) & (bx < W * sub)
-    front = np.full(z.shape, np.inf)
-    front[inside] = zbuf[rows[inside], bx[inside]]
-    return inside & (front < z - jump_m)
+    query = valid & (z > row_near + jump_m) & (bx >= 0) & (bx < W * sub)
+    covered[query] = zbuf[(rows + bx)[query]] < z[query] - jump_m
+    return covered
 
 
 def _edges(z: np.ndarray, valid: np.ndarray, jump_m: float) -> tuple[np.ndarray, np.ndarray]:
