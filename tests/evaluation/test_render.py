@@ -62,7 +62,9 @@ def test_frame_has_the_sensor_noise_and_the_truth():
     assert f.truth.object_name == "box" and f.truth.mask.sum() > 1000
     both = (f.depth_m > 0) & (r.depth_true_m > 0) & f.truth.mask
     err = f.depth_m[both] - r.depth_true_m[both]
-    assert 0.001 < np.std(err) < 0.004            # about 2 mm RMS with 1 mm quantisation
+    stereo = np.abs(err) < 0.01                   # beyond 1 cm: the model's stray points and flying pixels
+    assert 0.001 < np.std(err[stereo]) < 0.004    # about 2 mm RMS with 1 mm quantisation
+    assert 0.0 < (~stereo).mean() < 0.02
     again = render(s)
     assert np.array_equal(again.frame.depth_m, f.depth_m)     # seeded
 

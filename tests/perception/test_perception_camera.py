@@ -62,7 +62,9 @@ def test_synthetic_frames_are_reproducible_and_noisy_like_a_d435i():
     assert np.allclose(a.depth_m[both] * 1000, np.round(a.depth_m[both] * 1000), atol=1e-3)
     assert 0 < (a.depth_m == 0).mean() < 0.2
     err = a.depth_m[both] - clean.depth_m[both]
-    assert 0.0002 < err.std() < 0.003
+    stereo = np.abs(err) < 0.01          # the stereo noise; beyond 1 cm: stray points and flying pixels
+    assert 0.0002 < err[stereo].std() < 0.003
+    assert 0.0 < (~stereo).mean() < 0.02
 
 
 def test_stereo_shadow_falls_left_of_a_near_object():

@@ -7,6 +7,7 @@ from gripsense.arm.sim import SimulatedLite6
 from gripsense.camera.mount import camera_pose
 from gripsense.camera.synthetic import Placement, SyntheticCamera
 from gripsense.config.cell import load_cell
+from gripsense.perception.cloud_filter import clean_object_cloud
 from gripsense.perception.pointcloud import object_cloud, voxel_downsample
 from gripsense.perception.segment import segment
 from gripsense.pipeline.grip_limits import looks_like_open_container, max_grip_force_mn
@@ -21,7 +22,8 @@ def observed_cloud(name: str, seed: int) -> np.ndarray:
     T = camera_pose(arm.get_flange_pose().as_matrix())
     sc = draw_scenario(name, seed, (CELL.pick_area.x_m, CELL.pick_area.y_m))
     frame = SyntheticCamera(Placement(sc.spec, sc.x_m, sc.y_m, sc.yaw_rad), T, seed).capture()
-    return voxel_downsample(object_cloud(frame, segment(frame), T), 0.002)
+    # What the pick hands the test: perceive's cleaned cloud.
+    return clean_object_cloud(voxel_downsample(object_cloud(frame, segment(frame), T), 0.002)).points
 
 
 @pytest.mark.parametrize("name, expected", [("paper_cup", True), ("ball", False), ("bottle", False),

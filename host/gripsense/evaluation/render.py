@@ -175,7 +175,7 @@ def render(scene: Scene, K: Intrinsics = D435I_COLOR_640X480) -> Rendered:
     rng = np.random.default_rng(scene.seed)
     colour = shade(owner, normal, rays.owner_rgb, rng)
     render_s = time.perf_counter() - t0
-    noisy = apply_sensor(depth.astype(np.float32), cos, rng, sensor_model(scene.noise_mm))
+    noisy = apply_sensor(depth.astype(np.float32), cos, rng, sensor_model(scene.noise_mm), image_focal_px=K.fx)
     truth = SceneTruth(mask=owner == 1, T_base_object=scene.target.T_base_object, object_name=scene.target.spec.name,
                        T_base_camera=scene.T_base_camera)
     frame = Frame(colour, noisy, K, 0.0, truth)
