@@ -100,3 +100,15 @@ def test_plot_title_says_what_stopped_the_cup(tmp_path):
     small = check(clean_object_cloud(_box_cloud(size=(0.03, 0.03, 0.03), spacing=0.001)).points)
     assert verdict_line(small).startswith("no vacuum: ") and "(-" in verdict_line(small)
     assert plot_decisions([("box", cloud, blocked)], tmp_path / "v.png").stat().st_size > 10_000
+
+
+def test_bench_perception_prints_its_numbers_as_json(capsys):
+    import json
+
+    from gripsense.cli import main
+
+    assert main(["bench", "perception", "--frames", "1", "--maskrcnn", "none", "--json"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()[-1]
+    results = json.loads(out)
+    for key in ("depth_segmenter_s", "ransac_adaptive_s", "outliers_s", "cloud_filter_s", "vacuum_box_s"):
+        assert results[key] > 0

@@ -224,12 +224,16 @@ def _setup_bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--open3d", action="store_true", help="compare with Open3D (pip install open3d first)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, help="torch CPU threads for Mask R-CNN (default: torch's choice)")
+    p.add_argument("--json", action="store_true", help="print the results (seconds, ratios) as one JSON object at the end")
 
 
 def _run_bench(args) -> int:
     from gripsense.perception.bench import run_bench
 
-    run_bench(frames=args.frames, maskrcnn=args.maskrcnn, open3d=args.open3d, seed=args.seed, threads=args.threads)
+    results = run_bench(frames=args.frames, maskrcnn=args.maskrcnn, open3d=args.open3d, seed=args.seed,
+                        threads=args.threads)
+    if args.json:
+        print(json.dumps(results))
     return 0
 
 

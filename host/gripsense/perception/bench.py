@@ -4,7 +4,8 @@ Frames are 640x480 synthetic D435i renders of the five objects (rendering is not
 Mask R-CNN is timed with untrained weights, which cost the same as trained ones. Open3D is
 optional (pip install open3d): its segment_plane and remove_statistical_outlier run on the
 same 20,000-point box cloud as gripsense's RANSAC and outlier filter, with the same
-threshold and confidence, and the inlier sets are compared.
+threshold and confidence, each pair of calls interleaved so both see the same load; the
+kept sets are compared (Jaccard) and the speed ratio printed.
 """
 
 from __future__ import annotations
@@ -103,7 +104,7 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
     oblique = scene_camera("box", seed, tilt_rad=0.6).capture()
     box = object_cloud(oblique, oblique.truth.mask, oblique.truth.T_base_camera)
     cloud = box[rng.choice(len(box), min(20000, len(box)), replace=False)]
-    print(f"plane fit and outlier removal on a {len(cloud)}-point oblique box cloud "
+    print(f"plane fit and outlier removal on the same {len(cloud)}-point oblique box cloud "
           f"(threshold {params.ransac_distance_m * 1e3:.1f} mm)", flush=True)
     med, p90, plane = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, params.ransac_confidence), 20)
     _row("gripsense RANSAC, adaptive + refit", med, p90,
@@ -113,10 +114,13 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
     med, p90, forced = _timed(lambda: ransac_plane(cloud, params.ransac_distance_m, 0, max_iterations=1000, adaptive=False), 3)
     _row("gripsense RANSAC, 1000 hypotheses", med, p90, f"{len(forced.inliers)} inliers")
     results["ransac_1000_s"] = med
-    face = cloud[plane.inliers]
-    med, p90, keep = _timed(lambda: statistical_inliers(face, params.outlier_neighbours, params.outlier_std_ratio), 10)
-    _row("gripsense statistical outliers (k=20, 2 sd)", med, p90, f"kept {int(keep.sum())} of {len(face)}")
+    med, p90, keep = _timed(lambda: statistical_inliers(cloud, params.outlier_neighbours, params.outlier_std_ratio), 10)
+    _row("gripsense outliers (k=20, 2 sd)", med, p90, f"kept {int(keep.sum())} of {len(cloud)}")
     results["outliers_s"] = med
+    from gripsense.perception.cloud_filter import clean_object_cloud
+    med, p90, cleaned = _timed(lambda: clean_object_cloud(cloud), 10)
+    _row("gripsense whole-cloud filter", med, p90, f"kept {len(cleaned.points)}")
+    results["cloud_filter_s"] = med
 
     if open3d:
         try:
@@ -125,21 +129,37 @@ def run_bench(frames: int = 5, maskrcnn: str = "both", open3d: bool = False, see
             print("  open3d is not installed: pip install open3d (for this benchmark only)", flush=True)
             return results
         pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
-        seg = lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=params.ransac_confidence)  # noqa: E731
-        med, p90, (model, inl) = _timed(seg, 20)
-        n = np.asarray(model[:3]) / np.linalg.norm(model[:3])
-        _row(f"Open3D {o3d.__version__} segment_plane, adaptive", med, p90,
-             f"{len(inl)} inliers, normal error {np.degrees(np.arccos(min(1, abs(n[2])))):.2f} deg, "
-             f"inlier Jaccard vs gripsense {_jaccard(inl, plane.inliers):.3f}")
-        results["open3d_segment_plane_s"] = med
-        med, p90, (_, inl_f) = _timed(lambda: pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=1.0), 3)
-        _row("Open3D segment_plane, 1000 hypotheses", med, p90,
-             f"{len(inl_f)} inliers, Jaccard vs gripsense {_jaccard(inl_f, forced.inliers):.3f}")
-        results["open3d_segment_plane_1000_s"] = med
-        fpcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(face))
-        med, p90, (_, kept) = _timed(lambda: fpcd.remove_statistical_outlier(params.outlier_neighbours,
-                                                                                params.outlier_std_ratio), 10)
-        _row("Open3D remove_statistical_outlier", med, p90,
-             f"kept {len(kept)}, Jaccard vs gripsense {_jaccard(kept, np.nonzero(keep)[0]):.3f}")
-        results["open3d_outliers_s"] = med
+        print(f"side by side with Open3D {o3d.__version__}, the same cloud and parameters, runs interleaved "
+              "(so both see the same load)", flush=True)
+        pairs = (
+            ("RANSAC, adaptive + refit",
+             lambda: ransac_plane(cloud, params.ransac_distance_m, 0, params.ransac_confidence).inliers,
+             lambda: np.asarray(pcd.segment_plane(params.ransac_distance_m, 3, 1000,
+                                                  probability=params.ransac_confidence)[1]), 20, "ransac_adaptive"),
+            ("RANSAC, 1000 hypotheses",
+             lambda: ransac_plane(cloud, params.ransac_distance_m, 0, max_iterations=1000, adaptive=False).inliers,
+             lambda: np.asarray(pcd.segment_plane(params.ransac_distance_m, 3, 1000, probability=1.0)[1]), 3,
+             "ransac_1000"),
+            ("statistical outlier removal (k=20, 2 sd)",
+             lambda: np.nonzero(statistical_inliers(cloud, params.outlier_neighbours, params.outlier_std_ratio))[0],
+             lambda: np.asarray(pcd.remove_statistical_outlier(params.outlier_neighbours, params.outlier_std_ratio)[1]),
+             15, "outliers"),
+        )
+        for name, ours, theirs, repeat, key in pairs:
+            t_ours, t_theirs = [], []
+            for _ in range(repeat):
+                a = time.perf_counter()
+                mine = ours()
+                b = time.perf_counter()
+                other = theirs()
+                c = time.perf_counter()
+                t_ours.append(b - a)
+                t_theirs.append(c - b)
+            mo, mt = float(np.median(t_ours)), float(np.median(t_theirs))
+            print(f"  {name:<40} gripsense {mo * 1e3:7.1f} ms  Open3D {mt * 1e3:7.1f} ms  "
+                  f"ratio {mt / mo:4.2f}x  kept-set Jaccard {_jaccard(mine, other):.3f}", flush=True)
+            results[f"open3d_{key}_s"] = mt
+            results[f"{key}_interleaved_s"] = mo
+            results[f"{key}_speedup_vs_open3d"] = mt / mo
+            results[f"{key}_jaccard_vs_open3d"] = _jaccard(mine, other)
     return results
