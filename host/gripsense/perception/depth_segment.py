@@ -1,9 +1,24 @@
-"""A training-free object mask from depth alone: remove the table plane, keep the central blob.
+"""A training-free object mask from depth alone: remove the table plane, split objects at depth edges.
 
 The eye-in-hand camera looks at the table from above, so the largest plane in view is the
-table. Everything standing more than `min_height_m` above it is foreground; connected
-components of the foreground (after a small opening that drops speckle) are objects, and
-the one nearest the image centre, where the arm pointed the camera, is the target.
+table. Everything standing more than `min_height_m` above it is foreground. Objects that
+touch, or stand a few millimetres apart, form one foreground blob, so the blob is cut
+(`pair_breaks`) where the depth between 4-neighbours jumps by more than the D435i's noise and
+a steep surface's slope explain (`jump_threshold_m`), and at concave creases, where one
+object meets the wall of another (a ball against a box's side, a cup's rim against a
+bottle). The smooth patches left ("cores") are labelled; the pixels at the cuts (limbs,
+steep walls, flying pixels) are handed to the neighbouring core they continue, never
+through pixels without depth (`_grow`). Then the pieces of one object are put back
+together (`_merge`): slivers into their main neighbour; pieces of one surface that noise
+cut apart (small steps and no valley across their border); a knob on an object (a bottle's
+neck, a valley along much of its outline); a wall hanging just below an edge across a band
+without depth (a cup's outer wall under its lip, seen obliquely); pieces inside another's
+outline (an open cup's floor and inner wall). The object nearest the image centre, where
+the arm pointed the camera, is the target.
+
+What depth cannot separate: two objects whose touching faces meet at the same depth and
+slope (two boxes of one height side by side; a cup's far inner wall seen obliquely from
+the cup's side, continuing into the face of a bottle standing against it) stay one object.
 """
 
 from __future__ import annotations
@@ -11,70 +26,493 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import find_objects
 
 from gripsense.camera.frame import Frame
 from gripsense.errors import InputError
 from gripsense.perception.geometry import ransac_plane
-from gripsense.perception.pointcloud import deproject
 
 
 @dataclass(frozen=True)
 class DepthSegmentParams:
     table_distance_m: float = 0.004   # RANSAC threshold for the table: 4 sigma of D435i noise at 0.5 m
     min_height_m: float = 0.006       # above the table by more than this is an object
-    min_area_px: int = 150            # smaller components are noise
+    min_area_px: int = 150            # smaller objects are noise; smaller pieces of one join a neighbour
     plane_samples: int = 6000         # points used to find the table (the plane is then applied to all)
     seed: int = 0
+    # Depth edges: |z_p - z_q| between 4-neighbours above jump_threshold_m(z) separates objects.
+    subpixel_rms_px: float = 0.08     # D435i stereo matching RMS (Intel D400 tuning guide: 0.05-0.1 px)
+    stereo_focal_px: float = 383.0    # D435i depth imager focal length at 640x480 (factory calibration, typical)
+    baseline_m: float = 0.050         # D435i datasheet: 50 mm stereo baseline
+    depth_unit_m: float = 0.001       # D435i default depth unit: one quantisation step
+    jump_sigmas: float = 3.0          # a jump beyond 3 sigma of two pixels' noise difference is no noise
+    max_slope_deg: float = 70.0       # assumption: steeper surfaces (to the image plane) are edges, not faces
+    min_core_px: int = 30             # smooth patches smaller than this (stray points, limb slivers) are edges
+    enclosed_share: float = 0.9       # a piece this much inside another's outline belongs to it (a cup's inside)
+    crease_baseline_px: int = 2       # slopes either side of a crease are measured over this many pixels
+    crease_smooth_px: int = 5         # ... each end averaged over this many pixels across (noise / sqrt(5))
+    min_crease_tan: float = 1.0       # assumption: a bend of less than this (tan, 45 deg from flat) is no crease
+    merge_step_ratio: float = 1.5     # a border whose steps exceed this x the jump threshold is a depth edge
+    attached_share: float = 0.2       # a border this share of a piece's outline attaches it (a bottle's neck)
+    attach_gap_px: int = 5            # ... also across a band without depth this wide (a cup's wall under its lip)
+    attach_drop_m: float = 0.025      # ... when it hangs at most this far below the other's edge (assumption)
+    grow_waves: int = 60              # edge pixels are handed to cores at most this many pixels away
+
+
+@dataclass
+class DepthInstances:
+    """Objects found in one frame: `labels` (H,W) int32, 0 = table or nothing, 1..count objects."""
+
+    labels: np.ndarray
+    count: int
+    target_label: int                 # the object nearest the image centre; 0 when there is none
+    heights: np.ndarray               # (H,W) height above the table plane, m (NaN without depth)
+
+    @property
+    def target_mask(self) -> np.ndarray:
+        return self.labels == self.target_label if self.target_label else np.zeros(self.labels.shape, bool)
+
+
+def noise_rms_m(z_m, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
+    """The D435i's depth RMS at distance z (Intel's formula: z^2 * subpixel / (focal * baseline)), m."""
+    z = np.asarray(z_m, dtype=np.float32)
+    return z * z * np.float32(params.subpixel_rms_px / (params.stereo_focal_px * params.baseline_m))
+
+
+def jump_threshold_m(z_m, fx_px: float, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
+    """The largest depth step between neighbouring pixels at distance z that one surface explains, m.
+
+    Noise: the difference of two pixels has sqrt(2) times one pixel's RMS, `jump_sigmas` of it,
+    plus one quantisation step. Slope: a surface tilted by `max_slope_deg` from the image plane
+    changes depth by tan(slope) times the pixel's footprint z / fx across one pixel.
+    """
+    z = np.asarray(z_m, dtype=np.float32)
+    slope = np.float32(np.tan(np.radians(params.max_slope_deg)) / fx_px)
+    return (np.float32(params.jump_sigmas * np.sqrt(2.0)) * noise_rms_m(z, params)
+            + np.float32(params.depth_unit_m) + z * slope)
 
 
 def table_heights(frame: Frame, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
     """(H,W) height of each pixel's point above the table plane, metres; NaN without depth."""
     depth = frame.depth_m
-    valid = np.isfinite(depth) & (depth > 0)
-    if valid.sum() < 3:
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(depth) & (depth > 0)
+    vs, us = np.nonzero(valid)
+    if len(vs) < 3:
         raise InputError("frame has no valid depth: check the camera's depth stream and the scene's distance")
-    pts = deproject(depth, valid, frame.intrinsics)
+    intr = frame.intrinsics
     rng = np.random.default_rng(params.seed)
-    sample = pts[rng.choice(len(pts), min(params.plane_samples, len(pts)), replace=False)]
+    pick = rng.choice(len(vs), min(params.plane_samples, len(vs)), replace=False)
+    v, u = vs[pick], us[pick]
+    z = depth[v, u].astype(np.float64)
+    sample = np.stack([(u - intr.cx) * z / intr.fx, (v - intr.cy) * z / intr.fy, z], axis=1)
     plane = ransac_plane(sample, params.table_distance_m, rng, confidence=0.9999)
     if plane is None:
         raise InputError("no table plane in the depth image: point the camera at the table")
     normal, offset = plane.normal, plane.offset
     if offset < 0:   # the camera (the origin) must be on the positive side: heights above the table > 0
         normal, offset = -normal, -offset
-    heights = np.full(depth.shape, np.nan, dtype=np.float32)
-    heights[valid] = pts @ normal + offset
+    # n . (x, y, z) + d with x = (u - cx) z / fx, y = (v - cy) z / fy, for every pixel at once.
+    across = (np.arange(depth.shape[1]) - intr.cx) / intr.fx * normal[0]
+    down = (np.arange(depth.shape[0]) - intr.cy) / intr.fy * normal[1]
+    ray = (down[:, None] + across[None, :] + normal[2]).astype(np.float32)
+    heights = np.where(valid, depth * ray + np.float32(offset), np.nan).astype(np.float32)
     return heights
 
 
-def depth_segment(frame: Frame, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
-    """(H,W) bool mask of the object nearest the image centre; all False when none stands on the table."""
+@dataclass
+class PairBreaks:
+    """Where neighbouring pixels do not continue one surface: `*_h` between (y, x) and (y, x+1),
+    (H, W-1); `*_v` between (y, x) and (y+1, x), (H-1, W). A jump: the depth step exceeds
+    `jump_threshold_m`. A crease: the surface bends towards the camera between the two pixels."""
+
+    jump_h: np.ndarray
+    crease_h: np.ndarray
+    jump_v: np.ndarray
+    crease_v: np.ndarray
+
+    def edge_pixels(self) -> np.ndarray:
+        """(H,W) bool: pixels on either side of a jump or a crease."""
+        h, w = self.jump_v.shape[0] + 1, self.jump_h.shape[1] + 1
+        edges = np.zeros((h, w), dtype=bool)
+        cut_h, cut_v = self.jump_h | self.crease_h, self.jump_v | self.crease_v
+        edges[:, :-1] |= cut_h
+        edges[:, 1:] |= cut_h
+        edges[:-1] |= cut_v
+        edges[1:] |= cut_v
+        return edges
+
+
+def pair_breaks(depth_m: np.ndarray, fx_px: float, params: DepthSegmentParams = DepthSegmentParams()) -> PairBreaks:
+    """Depth jumps and concave creases between 4-neighbours (both with depth).
+
+    A concave crease is where an object meets the wall of one behind it (a cup's rim against
+    a bottle's side): the slopes over `crease_baseline_px` on either side of the pair differ
+    by more than their noise and by `min_crease_tan` footprints per pixel, bending towards the
+    camera. Objects bend away from the camera everywhere except inside cavities (a cup's floor
+    meets its wall), which the enclosure rule of the merge puts back together.
+    """
+    import cv2
+
+    z = np.where(depth_m > 0, depth_m, np.nan).astype(np.float32)
+    s, k = params.crease_baseline_px, params.crease_smooth_px
+    valid = (depth_m > 0).astype(np.float32)
+    filled = np.where(depth_m > 0, depth_m, 0).astype(np.float32)
+    out = []
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for zz, vv, ff in ((z, valid, filled), (z.T, valid.T, filled.T)):   # along rows, then along columns
+            a, b = zz[:, :-1], zz[:, 1:]
+            jump = np.abs(a - b) > jump_threshold_m(np.fmax(a, b), fx_px, params)
+            crease = np.zeros_like(jump)
+            if zz.shape[1] > 2 * s + 1:
+                # Depth averaged across the direction of the test (k pixels, those with depth), so
+                # that the noise drops by sqrt(k) without blurring a crease that runs across it.
+                num = cv2.boxFilter(np.ascontiguousarray(ff), -1, (1, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+                den = cv2.boxFilter(np.ascontiguousarray(vv), -1, (1, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+                sm = np.where(vv > 0, num / den, np.nan)
+                # Slope left of the pair (pixels i-s..i) and right of it (i+1..i+1+s), per pixel.
+                left = sm[:, s:-1 - s] - sm[:, :-1 - 2 * s]
+                right = sm[:, 1 + 2 * s:] - sm[:, 1 + s:-s]
+                zmax = np.fmax(a[:, s:-s], b[:, s:-s])
+                # The steps right next to the pair tell an occluding edge (depth keeps rising
+                # through it) from a valley; a lip two pixels wide must not hide a valley.
+                w = sm.shape[1]
+                near_left = sm[:, s:w - 1 - s] - sm[:, s - 1:w - 2 - s]
+                near_right = sm[:, s + 2:w - s + 1] - sm[:, s + 1:w - s]
+                step_noise = slope_noise_m(zmax, params) * np.float32(np.sqrt(2.0))
+                crease[:, s:-s] = _valley(left / s, right / s, near_left, near_right,
+                                          crease_threshold_m(zmax, fx_px, params), step_noise)
+            out.append((jump, crease))
+    (jh, ch), (jv, cv) = out
+    return PairBreaks(jh, ch, jv.T, cv.T)
+
+
+def _valley(left: np.ndarray, right: np.ndarray, near_left: np.ndarray, near_right: np.ndarray,
+            limit: np.ndarray, step_noise: np.ndarray) -> np.ndarray:
+    """A concave crease between the slopes `left` and `right` (m per pixel) either side of a pair:
+    the surface bends towards the camera by more than `limit`, and the depth does not keep
+    going one way through the pair (steps `near_left`, `near_right` next to it both beyond
+    `step_noise` with one sign: an edge occluding the surface below it, a cup's lip over its
+    outer wall, or a steep wall flattening out)."""
+    through = ((near_left > step_noise) & (near_right > step_noise)) | ((near_left < -step_noise) & (near_right < -step_noise))
+    return ((right - left) < -limit) & ~through
+
+
+def slope_noise_m(z_m, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
+    """`jump_sigmas` of the noise of one pixel's depth averaged over crease_smooth_px pixels, m."""
+    z = np.asarray(z_m, dtype=np.float32)
+    per_pixel = np.sqrt(noise_rms_m(z, params) ** 2 + np.float32(params.depth_unit_m ** 2 / 12))
+    return np.float32(params.jump_sigmas / np.sqrt(params.crease_smooth_px)) * per_pixel
+
+
+def crease_threshold_m(z_m, fx_px: float, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
+    """The change of depth slope (m per pixel) beyond which two pixels lie on a crease."""
+    z = np.asarray(z_m, dtype=np.float32)
+    # Four pixels' noise (with the quantisation's uniform error) in a difference of two slopes.
+    per_pixel = np.sqrt(noise_rms_m(z, params) ** 2 + np.float32(params.depth_unit_m ** 2 / 12))
+    # Each slope's ends are averages of crease_smooth_px pixels across the direction of the test.
+    noise = np.float32(params.jump_sigmas * 2.0 / params.crease_baseline_px / np.sqrt(params.crease_smooth_px)) * per_pixel
+    return np.maximum(noise, z * np.float32(params.min_crease_tan / fx_px))
+
+
+def _grow(labels: np.ndarray, free: np.ndarray, depth: np.ndarray, threshold: np.ndarray, breaks: PairBreaks,
+          waves: int) -> None:
+    """Give each `free` pixel, wave by wave, the label of the 4-neighbour closest to it in depth (in place).
+
+    First only across steps one surface explains and no crease (an edge pixel joins the
+    surface it continues, and a steep wall stays with the object it belongs to, not the one
+    standing against it), then across any step but no crease (a flying pixel joins the object
+    it hangs from), then across anything. Only labelled pixels pass labels on, so nothing
+    spreads through pixels without depth.
+    """
+    H, W = labels.shape
+    flat = labels.reshape(-1)
+    z = depth.reshape(-1)
+    thr = threshold.reshape(-1)
+    crease_h, crease_v = breaks.crease_h.reshape(-1), breaks.crease_v.reshape(-1)
+    idx = np.flatnonzero(free.reshape(-1) & (flat == 0))
+    for phase in (0, 1, 2):
+        for _ in range(waves):
+            if idx.size == 0:
+                return
+            row, col = np.divmod(idx, W)
+            best = np.zeros(idx.size, dtype=flat.dtype)
+            best_dz = np.full(idx.size, np.inf, dtype=np.float32)
+            # (neighbour offset, inside the image, index of the pair in the crease arrays)
+            for step, inside, pair, creases in (
+                    (-1, col > 0, row * (W - 1) + col - 1, crease_h), (1, col < W - 1, row * (W - 1) + col, crease_h),
+                    (-W, row > 0, idx - W, crease_v), (W, row < H - 1, idx, crease_v)):
+                nb = np.where(inside, idx + step, idx)
+                lab = np.where(inside, flat[nb], 0)
+                dz = np.abs(z[nb] - z[idx])
+                ok = (lab > 0) & (dz < best_dz)
+                if phase < 2:
+                    ok &= ~creases[np.where(inside, pair, 0)]
+                if phase == 0:
+                    ok &= dz <= thr[idx]
+                best = np.where(ok, lab, best)
+                best_dz = np.where(ok, dz, best_dz)
+            got = best > 0
+            if not got.any():
+                break
+            flat[idx[got]] = best[got]
+            idx = idx[~got]
+
+
+class _Union:
+    def __init__(self, n: int):
+        self.parent = np.arange(n)
+
+    def find(self, k: int) -> int:
+        while self.parent[k] != k:
+            self.parent[k] = self.parent[self.parent[k]]
+            k = self.parent[k]
+        return int(k)
+
+    def join(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[max(ra, rb)] = min(ra, rb)
+
+    def roots(self) -> np.ndarray:
+        return np.array([self.find(k) for k in range(len(self.parent))])
+
+
+@dataclass
+class Border:
+    """Where two objects touch: how many 4-neighbour pairs, and what the depth does across them."""
+
+    pairs: int
+    step_ratio: float       # median depth step across the border, in units of jump_threshold_m
+    bend_tan: float         # mean change of slope across it, tan units: negative = concave crease
+    bend_sem: float         # standard error of that mean
+    jump_share: float = 0.0  # share of border pairs within a pixel of a depth jump
+    outline_share: float = 0.0  # the border's share of the smaller object's outline
+
+
+def borders(labels: np.ndarray, depth: np.ndarray, fx_px: float, near_jump: np.ndarray | None = None,
+            params: DepthSegmentParams = DepthSegmentParams()) -> dict[tuple[int, int], Border]:
+    """Every pair of touching objects (a < b) and their `Border`; `near_jump` (H,W) marks pixels
+    within a pixel of a depth jump."""
+    s = params.crease_baseline_px
+    if near_jump is None:
+        near_jump = np.zeros(labels.shape, dtype=bool)
+    z = np.where(depth > 0, depth, np.nan).astype(np.float32)
+    n = int(labels.max()) + 1
+    outline = np.zeros(n)
+    keys, ratios, bends, jumpy = [], [], [], []
+    for lab, zz, nj in ((labels, z, near_jump), (labels.T, z.T, near_jump.T)):
+        a, b = lab[:, :-1], lab[:, 1:]
+        differ = a != b
+        outline += np.bincount(a[differ], minlength=n) + np.bincount(b[differ], minlength=n)
+        m = differ & (a > 0) & (b > 0)
+        ys, xs = np.nonzero(m)
+        if len(ys) == 0:
+            continue
+        w = zz.shape[1]
+        za, zb = zz[ys, xs], zz[ys, xs + 1]
+        zmax = np.fmax(za, zb)
+        with np.errstate(invalid="ignore"):
+            # The largest step among the pair and the pairs either side of it: the border lies
+            # within a pixel of where the depth jumps (the edge pixels were handed out by growth).
+            step = np.abs(za - zb)
+            for k in (-1, 1):
+                x0, x1 = np.clip(xs + k, 0, w - 1), np.clip(xs + 1 + k, 0, w - 1)
+                step = np.fmax(step, np.abs(zz[ys, x0] - zz[ys, x1]))
+            ratios.append(step / jump_threshold_m(zmax, fx_px, params))
+            left = (za - zz[ys, np.clip(xs - s, 0, w - 1)]) / s
+            right = (zz[ys, np.clip(xs + 1 + s, 0, w - 1)] - zb) / s
+            ok = (xs - s >= 0) & (xs + 1 + s < w)
+            # Only a valley counts as concave: where depth keeps rising through the border
+            # (an edge occluding the surface below it) the bend is no crease.
+            step = slope_noise_m(zmax, params) * np.float32(np.sqrt(2.0 * params.crease_smooth_px))
+            near_left = za - zz[ys, np.clip(xs - 1, 0, w - 1)]
+            near_right = zz[ys, np.clip(xs + 2, 0, w - 1)] - zb
+            through = ((near_left > step) & (near_right > step)) | ((near_left < -step) & (near_right < -step))
+            bend = np.where(through, np.fmax(right - left, 0), right - left)
+            bends.append(np.where(ok, bend / (zmax / fx_px), np.nan))
+        jumpy.append(nj[ys, xs] | nj[ys, xs + 1])
+        keys.append(np.minimum(a[m], b[m]).astype(np.int64) * n + np.maximum(a[m], b[m]))
+    if not keys:
+        return {}
+    keys, ratios, bends = np.concatenate(keys), np.concatenate(ratios), np.concatenate(bends)
+    jumpy = np.concatenate(jumpy)
+    out = {}
+    for key in np.unique(keys):
+        sel = keys == key
+        bend = bends[sel][np.isfinite(bends[sel])]
+        mean = float(bend.mean()) if len(bend) else 0.0
+        sem = float(bend.std() / np.sqrt(len(bend))) if len(bend) > 1 else np.inf
+        a, b = int(key // n), int(key % n)
+        out[(a, b)] = Border(int(sel.sum()), float(np.nanmedian(ratios[sel])), mean, sem, float(jumpy[sel].mean()),
+                             float(sel.sum() / max(1.0, min(outline[a], outline[b]))))
+    return out
+
+
+def _join_hanging(labels: np.ndarray, heights: np.ndarray, count: int, params: DepthSegmentParams,
+                  union: _Union, valleys: set[tuple[int, int]] = frozenset()) -> None:
+    """Join a piece that hangs just below another's edge along much of its outline, across a
+    thin band without depth: a cup's outer wall under its rolled lip, seen obliquely (the lip
+    hides a few millimetres of wall, so depth jumps there and the matcher leaves holes). An
+    object beside another is further below its edge (a ball beside a box: 15 mm and more) or
+    meets it along a short stretch only."""
+    import cv2
+
+    area = np.bincount(labels.ravel(), minlength=count + 1)
+    pieces = [k for k in range(1, count + 1) if area[k] >= params.min_area_px]
+    if len(pieces) < 2:
+        return
+    outline = np.zeros(labels.shape, dtype=bool)
+    for a, b, oa, ob in ((labels[:, :-1], labels[:, 1:], outline[:, :-1], outline[:, 1:]),
+                         (labels[:-1], labels[1:], outline[:-1], outline[1:])):
+        differ = a != b
+        oa |= differ
+        ob |= differ
+    outline &= labels > 0
+    outline_px = np.bincount(labels[outline], minlength=count + 1)
+    g = params.attach_gap_px
+    kernel = np.ones((2 * g + 1, 2 * g + 1), np.uint8)
+    h_all = np.where(np.isfinite(heights), heights, -1.0).astype(np.float32)
+    H, W = labels.shape
+    boxes = find_objects(labels)
+    for b in pieces:
+        sy, sx = boxes[b - 1]
+        y0, y1 = max(0, sy.start - g), min(H, sy.stop + g)
+        x0, x1 = max(0, sx.start - g), min(W, sx.stop + g)
+        crop = labels[y0:y1, x0:x1]
+        # The highest point of b within g pixels of each pixel (-1 where b is not that near).
+        near = cv2.dilate(np.where(crop == b, h_all[y0:y1, x0:x1], -1.0).astype(np.float32), kernel)
+        drop = near - h_all[y0:y1, x0:x1]
+        hanging = outline[y0:y1, x0:x1] & (crop > 0) & (crop != b) & (near > 0) & (drop > 0) & (drop <= params.attach_drop_m)
+        counts = np.bincount(crop[hanging], minlength=count + 1)
+        for a in np.nonzero(counts >= params.attached_share * np.maximum(outline_px, 1))[0]:
+            if a != b and area[a] >= params.min_area_px and (min(a, b), max(a, b)) not in valleys:
+                union.join(int(a), int(b))
+
+
+def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarray, fx_px: float,
+           near_jump: np.ndarray, params: DepthSegmentParams) -> np.ndarray:
+    """Join the pieces of one object: slivers into their main neighbour, pieces of one surface
+    that noise cut apart, and pieces inside another's outline into the one around them."""
+    import cv2
+
+    union = _Union(count + 1)
+    area = np.bincount(labels.ravel(), minlength=count + 1)
+    touching = borders(labels, depth, fx_px, near_jump, params)
+    # Slivers (smaller than an object) join the neighbour they share most border with.
+    for k in np.argsort(area[1:]) + 1:
+        if area[k] >= params.min_area_px:
+            break
+        around = [(b.pairs, j if i == k else i) for (i, j), b in touching.items() if k in (i, j)]
+        if around:
+            union.join(int(k), max(around)[1])
+    # Pieces of one object: no depth edge across the border (steps within merge_step_ratio of
+    # the jump threshold), and either no concave crease (one surface that noise cut apart, a
+    # steep wall) or a border that is a good share of the smaller piece's outline (a bottle's
+    # neck on its shoulder). Touching objects meet at a concave crease along a short border.
+    for (i, j), b in touching.items():
+        concave = b.bend_tan < -params.min_crease_tan and b.bend_tan < -params.jump_sigmas * b.bend_sem
+        attached = b.outline_share >= params.attached_share
+        if b.step_ratio <= params.merge_step_ratio and (attached or not concave):
+            union.join(i, j)
+    merged = union.roots()[labels]
+    roots = union.roots()
+    valleys = {(min(roots[i], roots[j]), max(roots[i], roots[j])) for (i, j), b in touching.items()
+               if b.bend_tan < -params.min_crease_tan and b.bend_tan < -params.jump_sigmas * b.bend_sem}
+    _join_hanging(merged, heights, count, params, union, valleys)
+    merged = union.roots()[labels]
+    # Pieces inside another object's outline (a cup's floor and inner wall inside its rim) belong to it.
+    area = np.bincount(merged.ravel(), minlength=count + 1)
+    boxes = find_objects(merged)
+    for k in np.nonzero(area[1:] >= params.min_area_px)[0] + 1:
+        crop = merged[boxes[k - 1]]
+        contours, _ = cv2.findContours((crop == k).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        filled = np.zeros(crop.shape, np.uint8)
+        cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+        inside = np.bincount(crop[filled.astype(bool)], minlength=count + 1)
+        for j in np.nonzero(inside[1:] >= params.enclosed_share * np.maximum(area[1:], 1))[0] + 1:
+            if j != k and area[j] > 0:
+                union.join(int(j), int(k))
+    return union.roots()[labels]
+
+
+def depth_instances(frame: Frame, params: DepthSegmentParams = DepthSegmentParams()) -> DepthInstances:
+    """Every object standing on the table, split at depth edges, and which one is the target."""
     import cv2
 
     heights = table_heights(frame, params)
+    H, W = heights.shape
     with np.errstate(invalid="ignore"):
         fg = (heights > params.min_height_m).astype(np.uint8)
-    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-    no_depth = ~np.isfinite(heights)
-    # Depth edges inside an object (a cup's rim against its inside) leave rings of pixels
-    # without depth that would cut it into pieces: bridge gaps of a few pixels first.
-    bridged = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((7, 7), np.uint8)) & (fg | no_depth)
-    count, labels, stats, centroids = cv2.connectedComponentsWithStats(bridged.astype(np.uint8), connectivity=8)
-    h, w = fg.shape
-    best, best_dist = None, np.inf
-    for k in range(1, count):
-        if stats[k, cv2.CC_STAT_AREA] < params.min_area_px:
-            continue
-        dist = np.hypot(centroids[k, 0] - (w - 1) / 2, centroids[k, 1] - (h - 1) / 2)
-        if dist < best_dist:
-            best, best_dist = k, dist
-    if best is None:
-        return np.zeros((h, w), dtype=bool)
-    mask = ((labels == best) & (fg > 0)).astype(np.uint8)
-    # Holes without depth inside the object belong to it; so does a one-pixel rim of
-    # depth-less pixels, where the stereo match failed on the object's own edge.
+    fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)).astype(bool)
+    labels = np.zeros((H, W), dtype=np.int32)
+    rows, cols = np.flatnonzero(fg.any(axis=1)), np.flatnonzero(fg.any(axis=0))
+    if len(rows) == 0:
+        return DepthInstances(labels, 0, 0, heights)
+    # Work on the foreground's bounding box (with room for the crease windows): the table
+    # around it holds nothing to split.
+    m = params.crease_baseline_px + params.crease_smooth_px + params.attach_gap_px + 1
+    y0, y1 = max(0, rows[0] - m), min(H, rows[-1] + m + 1)
+    x0, x1 = max(0, cols[0] - m), min(W, cols[-1] + m + 1)
+    raw = frame.depth_m[y0:y1, x0:x1]
+    depth = np.where(np.isfinite(raw) & (raw > 0), raw, 0).astype(np.float32)
+    crop = _label_objects(fg[y0:y1, x0:x1], depth, heights[y0:y1, x0:x1], frame.intrinsics.fx, params)
+    labels[y0:y1, x0:x1] = crop
+    count = int(crop.max())
+    # The target: the object nearest the image centre, where the arm pointed the camera.
+    ys, xs = np.nonzero(crop)
+    k = crop[ys, xs]
+    area = np.bincount(k, minlength=count + 1)
+    cy = np.bincount(k, weights=ys + y0, minlength=count + 1) / np.maximum(area, 1)
+    cx = np.bincount(k, weights=xs + x0, minlength=count + 1) / np.maximum(area, 1)
+    dist = np.where(area >= params.min_area_px, np.hypot(cx - (W - 1) / 2, cy - (H - 1) / 2), np.inf)
+    dist[0] = np.inf
+    target = int(np.argmin(dist)) if np.isfinite(dist.min()) else 0
+    if target:
+        labels = _fill_holes(labels, target, ~(np.isfinite(frame.depth_m) & (frame.depth_m > 0)))
+    return DepthInstances(labels, count, target, heights)
+
+
+def _label_objects(fg: np.ndarray, depth: np.ndarray, heights: np.ndarray, fx: float,
+                   params: DepthSegmentParams) -> np.ndarray:
+    """(H,W) int32 objects 1..n (0 none) of foreground `fg`: cores, grown edges, merged pieces."""
+    import cv2
+
+    breaks = pair_breaks(depth, fx, params)
+    core = fg & ~breaks.edge_pixels()
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(core.astype(np.uint8), connectivity=4)
+    keep = np.zeros(count, dtype=np.int32)
+    big = np.flatnonzero(stats[:, cv2.CC_STAT_AREA] >= params.min_core_px)
+    big = big[big > 0]
+    keep[big] = np.arange(1, len(big) + 1)
+    labels = keep[labels]
+    _grow(labels, fg, depth, jump_threshold_m(depth, fx, params), breaks, params.grow_waves)
+    jumps = PairBreaks(breaks.jump_h, np.zeros_like(breaks.jump_h), breaks.jump_v, np.zeros_like(breaks.jump_v))
+    near_jump = cv2.dilate(jumps.edge_pixels().astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    labels = _merge(labels, len(big), depth, heights, fx, near_jump, params)
+    # Renumber 1..n.
+    present = np.flatnonzero(np.bincount(labels.ravel(), minlength=len(big) + 1))
+    present = present[present > 0]
+    renumber = np.zeros(len(big) + 1, dtype=np.int32)
+    renumber[present] = np.arange(1, len(present) + 1)
+    return renumber[labels]
+
+
+def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
+    """Object k with its holes without depth filled, and a one-pixel rim of depth-less pixels
+    (where the stereo match failed on its own edge); other objects' pixels stay theirs."""
+    import cv2
+
+    mask = (labels == k).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
     grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth
-    return filled.astype(bool) | grown
+    out = labels.copy()
+    out[(filled.astype(bool) | grown) & ((labels == 0) | (labels == k))] = k
+    return out
+
+
+def depth_segment(frame: Frame, params: DepthSegmentParams = DepthSegmentParams()) -> np.ndarray:
+    """(H,W) bool mask of the object nearest the image centre; all False when none stands on the table."""
+    return depth_instances(frame, params).target_mask
