@@ -7,11 +7,14 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from gripsense.config.cell import load_cell
 from gripsense.errors import GripsenseError, InputError
 from gripsense.motion.planner import PlanError
 from gripsense.objects import get_object
 from gripsense.pipeline.perceive import NoObjectFound, Perception, perceive
+from gripsense.pipeline.recapture import MAX_RECAPTURES
 from gripsense.pipeline.result import PickResult
 from gripsense.pipeline.rig import HOLDING_STEPS, BenchRig, SimRig
 from gripsense.pipeline.scenario import draw_scenario
@@ -37,10 +40,12 @@ class PickOptions:
     quiet: bool = False
 
 
-def run_pick(opts: PickOptions, on_rig=None) -> PickResult:
+def run_pick(opts: PickOptions, on_rig=None, scenario=None) -> PickResult:
     """Run one pick; hardware faults stop the arm, leave the gripper holding, and end up in the result.
 
-    `on_rig(rig)` is called once the hardware is up (tests use it to inject real faults)."""
+    `on_rig(rig)` is called once the hardware is up (tests use it to inject real faults).
+    `scenario` (simulation only) replaces the drawn `Scenario` (tests: an object at a chosen
+    place, e.g. partly out of view)."""
     progress = Progress(opts.quiet)
     if opts.sim:
         get_object(opts.object)          # a clear error for a bad name before anything starts
@@ -53,8 +58,9 @@ def run_pick(opts: PickOptions, on_rig=None) -> PickResult:
         try:
             with timed(result.timings_s, "setup"):
                 if opts.sim:
-                    scenario = draw_scenario(opts.object, opts.seed, (cell.pick_area.x_m, cell.pick_area.y_m),
-                                             randomise_physics=opts.randomise)
+                    if scenario is None:
+                        scenario = draw_scenario(opts.object, opts.seed, (cell.pick_area.x_m, cell.pick_area.y_m),
+                                                 randomise_physics=opts.randomise)
                     rig = SimRig(cell, scenario, stack, firmware=opts.firmware)
                     result.outcome["scenario"] = scenario.to_dict()
                 else:
@@ -95,6 +101,7 @@ def _stop_safely(rig, progress) -> None:
 
 def _perceive(rig, opts, result: PickResult, progress) -> Perception | None:
     from gripsense.camera.mount import camera_pose
+    from gripsense.perception.segment import segment_target
     with timed(result.timings_s, "capture"):
         progress("initial: capturing the scene")
         T_base_camera = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
@@ -102,9 +109,24 @@ def _perceive(rig, opts, result: PickResult, progress) -> Perception | None:
         frame = camera.capture()
     result.states.append({"name": "initial", "t_s": round(rig.clock.now(), 3),
                           "pose": rig.arm.get_pose().to_dict()})
+    with timed(result.timings_s, "mask"):
+        tm = segment_target(frame, checkpoint=opts.detector)
+    _record_capture(result, rig, T_base_camera, tm)
+    # Beyond the paper: a target cut by the image edge is seen again from over its hidden part.
+    while tm.cut_by_edge and len(result.captures) <= MAX_RECAPTURES:
+        with timed(result.timings_s, "recapture"):
+            T_base_camera, frame = _recapture(rig, frame, tm.mask, T_base_camera, progress,
+                                              capture_number=len(result.captures) + 1)
+        with timed(result.timings_s, "mask"):
+            tm = segment_target(frame, checkpoint=opts.detector)
+        _record_capture(result, rig, T_base_camera, tm)
+        progress(f"capture {len(result.captures)}: the target has {int(tm.mask.sum())} pixels"
+                 + (", still cut by the image edge" if tm.cut_by_edge else ", all in view"))
+    if tm.cut_by_edge:
+        progress(f"the target is still cut by the image edge after {MAX_RECAPTURES} recaptures: deciding on what is in view")
     try:
         p = perceive(frame, T_base_camera, result.timings_s, detector=opts.detector, grasp_model=opts.grasp_model,
-                     jaw=rig.cell.gripper.jaw())
+                     jaw=rig.cell.gripper.jaw(), mask=tm.mask)
     except NoObjectFound as exc:
         result.failure_reason = str(exc)
         progress(str(exc))
@@ -121,6 +143,39 @@ def _perceive(rig, opts, result: PickResult, progress) -> Perception | None:
     progress(f"decision: {p.tool} ({why}); grasp at "
              f"({', '.join(f'{v:.3f}' for v in p.grasp.position_m)}) m from {p.grasp_info['source']}")
     return p
+
+
+def _record_capture(result: PickResult, rig, T_base_camera, tm) -> None:
+    result.captures.append({"t_s": round(rig.clock.now(), 3),
+                            "camera_position_m": [round(float(v), 5) for v in T_base_camera[:3, 3]],
+                            "mask_px": int(tm.mask.sum()), "cut_by_edge": bool(tm.cut_by_edge)})
+
+
+def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
+    """Slide the camera over the target's hidden part (same height and orientation), capture again.
+
+    Returns (T_base_camera, frame) of the new capture. A pose outside the workspace or out of
+    reach ends the pick with the reason, before anything moves."""
+    from gripsense.arm import kinematics
+    from gripsense.arm.errors import UnsafeMotionError
+    from gripsense.camera.mount import camera_pose
+    from gripsense.pipeline.recapture import recapture_view
+
+    view = recapture_view(frame, mask, T_base_camera)
+    shift = view.shift_m
+    target = rig.arm.get_pose().translated(shift)       # the flange and the camera slide by the same vector
+    where = (f"{np.linalg.norm(shift) * 1000:.0f} mm (by {', '.join(f'{v * 1000:+.0f}' for v in shift[:2])} mm in x, y) "
+             f"to look at ({', '.join(f'{v:.3f}' for v in view.aim_base_m[:2])}) m")
+    try:
+        rig.arm.check_line(target)
+        kinematics.inverse_kinematics(target, rig.arm.tool.tcp_pose(), seed_rad=rig.arm.get_joints())
+    except (UnsafeMotionError, kinematics.UnreachableError) as exc:
+        raise UnsafeMotionError(f"the target is cut by the image edge and the camera cannot move {where} "
+                                f"to see all of it: {exc}") from None
+    progress(f"the target is cut by the image edge: moving the camera {where} for capture {capture_number}")
+    rig.arm.move_linear(target)
+    T_new = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
+    return T_new, rig.camera(T_new).capture()
 
 
 def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> None:

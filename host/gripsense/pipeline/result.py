@@ -23,6 +23,9 @@ class PickResult:
     outcome: dict = field(default_factory=dict)         # simulation truth: placed, dropped, crushed, slid_m, ...
     seed: int | None = None
     run_dir: str | None = None
+    # Every capture before the decision: {"t_s", "camera_position_m", "mask_px", "cut_by_edge"};
+    # more than one when the target was cut by the image edge and the camera moved over it.
+    captures: list[dict] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
