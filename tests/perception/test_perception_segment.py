@@ -43,3 +43,162 @@ def test_frame_without_depth_is_a_clear_error():
     f = Frame(np.zeros((48, 64, 3), np.uint8), np.zeros((48, 64), np.float32), intr)
     with pytest.raises(InputError, match="no valid depth"):
         segment(f, checkpoint=None)
+
+
+# --- Scenes as they come: touching objects, an open cup, objects cut by the image edge ---
+
+from gripsense.camera.shapes import CUP_LIP_WIDTH_M
+from gripsense.perception.depth_segment import depth_instances
+from gripsense.perception.segment import TargetMask, edge_contact, segment_target
+from gripsense.pipeline.perceive import perceive
+
+BALL, BOX, CUP, BOTTLE = (get_object(n) for n in ("ball", "box", "paper_cup", "bottle"))
+PICK_HEIGHT_M = 0.475      # the pick's observation height (the cell's initial pose)
+
+
+def _pair(target, other_at, other, gap_m, tilt=0.0, seed=0):
+    """A frame of `target` with `other` beside it, the camera over the target as the pick's is."""
+    cam = SyntheticCamera(target, overhead_view(target.x_m, target.y_m, PICK_HEIGHT_M, tilt_rad=abs(tilt),
+                                                azimuth_rad=0.0 if tilt >= 0 else np.pi),
+                          seed=seed, others=[Placement(other, *other_at(gap_m))])
+    return cam.capture()
+
+
+def _ball_box(target_is_ball, gap_m, tilt=0.0, seed=0):
+    box_at, ball_x = (0.30, 0.0), lambda gap: 0.30 + BOX.size_m[0] / 2 + BALL.radius_m + gap
+    if target_is_ball:
+        return _pair(Placement(BALL, ball_x(gap_m), 0.0), lambda gap: box_at, BOX, gap_m, tilt, seed)
+    return _pair(Placement(BOX, *box_at), lambda gap: (ball_x(gap), 0.0), BALL, gap_m, tilt, seed)
+
+
+def _cup_bottle(target_is_cup, gap_m, tilt=0.0, seed=0):
+    cup_x = 0.28
+    bottle_x = lambda gap: cup_x + CUP.radius_m + CUP_LIP_WIDTH_M + BOTTLE.radius_m + gap   # rim against the body
+    if target_is_cup:
+        return _pair(Placement(CUP, cup_x, 0.0), lambda gap: (bottle_x(gap), 0.0), BOTTLE, gap_m, tilt, seed)
+    return _pair(Placement(BOTTLE, bottle_x(gap_m), 0.0), lambda gap: (cup_x, 0.0), CUP, gap_m, tilt, seed)
+
+
+def _axis_offset_m(p, frame):
+    T = frame.truth.T_base_object
+    return float(np.hypot(*(p.grasp.position_m[:2] - T[:2, 3])))
+
+
+@pytest.mark.parametrize("gap_m", [0.0, 0.003])
+def test_a_ball_touching_or_near_a_box_is_not_the_box(gap_m, monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    for target_is_ball in (True, False):
+        f = _ball_box(target_is_ball, gap_m)
+        tm = segment_target(f)
+        assert _iou(tm.mask, f.truth.mask) >= 0.9
+        p = perceive(f, f.truth.T_base_camera, {}, mask=tm.mask, grasp_model="pca")
+        # The old mask (ball and box as one) gave the ball the box's vacuum "yes".
+        assert p.tool == ("parallel" if target_is_ball else "vacuum")
+        assert _axis_offset_m(p, f) < 0.01
+
+
+@pytest.mark.parametrize("tilt", [0.2, -0.2])
+def test_a_ball_touching_a_box_is_separated_in_oblique_views(tilt, monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    for target_is_ball in (True, False):
+        f = _ball_box(target_is_ball, 0.0, tilt=tilt, seed=3)
+        assert _iou(segment(f), f.truth.mask) >= 0.9
+
+
+@pytest.mark.parametrize("gap_m", [0.0, 0.003])
+def test_a_cup_against_a_bottle_gets_its_own_grasp(gap_m, monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    for target_is_cup in (True, False):
+        f = _cup_bottle(target_is_cup, gap_m)
+        tm = segment_target(f)
+        assert _iou(tm.mask, f.truth.mask) >= 0.9
+        assert tm.target_label > 0 and len(np.unique(tm.instances[tm.instances > 0])) == 2
+        p = perceive(f, f.truth.T_base_camera, {}, mask=tm.mask, grasp_model="pca")
+        assert p.tool == "parallel" and _axis_offset_m(p, f) < 0.01   # not on the bottle 7 cm away
+
+
+@pytest.mark.parametrize("tilt", [0.0, 0.2, 0.35])
+def test_an_open_cup_is_one_object(tilt, monkeypatch):
+    # Its floor and inner wall lie behind large depth jumps from the rim (and, seen obliquely,
+    # its outer wall hangs below the lip across a band without depth): one object all the same.
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    f = scene_camera("paper_cup", seed=21, tilt_rad=tilt).capture()
+    found = depth_instances(f)
+    assert found.count == 1
+    assert _iou(found.target_mask, f.truth.mask) > 0.95
+
+
+def test_a_bottle_seen_obliquely_keeps_its_neck_and_body_together(monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    f = scene_camera("bottle", seed=3, tilt_rad=0.35).capture()
+    found = depth_instances(f)
+    assert found.count == 1 and _iou(found.target_mask, f.truth.mask) > 0.95
+
+
+def test_an_object_cut_by_the_image_edge_is_flagged(monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    view = overhead_view(0.30, 0.0, 0.45)
+    inside = segment_target(SyntheticCamera(Placement(BOX, 0.30, 0.15), view, seed=0).capture())
+    cut = segment_target(SyntheticCamera(Placement(BOX, 0.30, 0.21), view, seed=0).capture())
+    assert isinstance(cut, TargetMask) and cut.mask.any() and inside.mask.any()
+    assert cut.cut_by_edge and not inside.cut_by_edge
+    # The D435i's left strip without depth counts as the edge of the image.
+    f = SyntheticCamera(Placement(BOX, 0.30, 0.15), view, seed=0).capture()
+    v, u = np.nonzero(inside.mask)
+    f.depth_m[:, : u.min() - 1] = 0.0
+    assert segment_target(f).cut_by_edge
+    assert edge_contact(inside.mask).pixels.shape == (0, 2)
+
+
+def test_segment_is_segment_target_mask(monkeypatch):
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    f = _ball_box(True, 0.0)
+    tm = segment_target(f)
+    assert np.array_equal(segment(f), tm.mask)
+    assert np.array_equal(tm.mask, tm.instances == tm.target_label)
+
+
+def test_mask_rcnn_instances_and_target(monkeypatch):
+    """Each detection is an instance; the target is the class asked for, else the one nearest the centre."""
+    from gripsense.perception import segment as seg
+    from gripsense.perception.detector import Detection
+
+    h, w = 48, 64
+    def box_mask(x0, x1):
+        m = np.zeros((h, w), bool)
+        m[10:30, x0:x1] = True
+        return m
+    dets = [Detection("box", 0.9, np.zeros(4), box_mask(0, 20)),          # best score, off centre
+            Detection("ball", 0.7, np.zeros(4), box_mask(25, 40)),        # nearest the centre
+            Detection("ball", 0.6, np.zeros(4), box_mask(38, 60))]        # overlaps the one above
+
+    class Stub:
+        def predict(self, rgb, score_threshold=0.5):
+            return list(dets)
+    monkeypatch.setattr(seg, "_detector", lambda path: Stub())
+    intr = Intrinsics(w, h, 60.0, 60.0, 31.5, 23.5)
+    f = Frame(np.zeros((h, w, 3), np.uint8), np.full((h, w), 0.4, np.float32), intr)
+    tm = segment_target(f, checkpoint="stub.pt")
+    assert tm.target_label == 2 and np.array_equal(tm.mask, box_mask(25, 40))
+    assert tm.instances[20, 39] == 2 and tm.instances[20, 45] == 3 and tm.instances[20, 5] == 1
+    assert not tm.cut_by_edge
+    box = segment_target(f, checkpoint="stub.pt", target="box")
+    assert box.target_label == 1 and box.cut_by_edge                # it touches the image's left border
+    assert not segment_target(f, checkpoint="stub.pt", target="cup").mask.any()
+
+
+def test_a_piece_inside_another_outline_joins_it():
+    # A deep open tube seen from above: its rim 15 cm up, its floor 1 cm up, a ring without
+    # depth between them (no border, no neighbourhood in depth): the floor is the tube's.
+    h, w = 240, 320
+    intr = Intrinsics(w, h, 300.0, 300.0, (w - 1) / 2, (h - 1) / 2)
+    depth = np.full((h, w), 0.45, np.float32)
+    yy, xx = np.mgrid[:h, :w]
+    r = np.hypot(yy - (h - 1) / 2, xx - (w - 1) / 2)
+    depth[r < 60] = 0.30
+    depth[r < 52] = 0.0
+    depth[r < 48] = 0.44
+    f = Frame(np.zeros((h, w, 3), np.uint8), depth, intr)
+    found = depth_instances(f)
+    assert found.count == 1
+    assert found.target_mask[r < 60].all()

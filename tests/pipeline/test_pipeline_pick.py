@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 import pytest
 
 from gripsense.cli import main
@@ -86,3 +88,54 @@ def test_bench_pick_without_a_gripper_port_says_what_to_configure(tmp_path, caps
     assert main(["pick", "--cell", str(cell), "--no-run-dir", "--quiet"]) == 1
     out = capsys.readouterr().out
     assert "[gripper] needs driver" in out
+
+
+def _wide_cell(tmp_path):
+    """The example cell with a pick area reaching beyond what the camera sees from the initial pose."""
+    from gripsense.config.cell import example_cell_text
+    cell = tmp_path / "wide.toml"
+    cell.write_text(example_cell_text().replace("x_m = [0.22, 0.33]", "x_m = [0.10, 0.45]")
+                    .replace("y_m = [-0.09, 0.09]", "y_m = [-0.25, 0.25]"))
+    return str(cell)
+
+
+def _at(name, x_m, y_m):
+    import dataclasses
+    from gripsense.pipeline.scenario import draw_scenario
+    return dataclasses.replace(draw_scenario(name, 1, randomise_physics=False), x_m=x_m, y_m=y_m, yaw_rad=0.0)
+
+
+@pytest.mark.parametrize("name, x_m, tool", [("box", 0.14, "vacuum"), ("ball", 0.12, "parallel")])
+def test_a_target_partly_out_of_view_is_seen_again_and_picked(name, x_m, tool, tmp_path):
+    # From the initial pose the camera sees x from 0.09 to 0.46 m on the table (less at the
+    # object's top): the object's near part is out of view.
+    r = run_pick(PickOptions(sim=True, object=name, seed=1, cell=_wide_cell(tmp_path), quiet=True, randomise=False),
+                 scenario=_at(name, x_m, 0.0))
+    assert r.success, r.failure_reason
+    assert r.tool == tool
+    first, last = r.captures[0], r.captures[-1]
+    assert first["cut_by_edge"] and not last["cut_by_edge"] and 2 <= len(r.captures) <= 3
+    assert last["mask_px"] > 1.2 * first["mask_px"]
+    moved = np.subtract(last["camera_position_m"], first["camera_position_m"])
+    assert moved[0] < -0.08 and moved[2] == pytest.approx(0.0, abs=1e-6)       # towards the robot, same height
+    assert np.hypot(r.grasp_pose["position_m"][0] - x_m, r.grasp_pose["position_m"][1]) < 0.01
+    if tool == "vacuum":
+        assert r.vacuum["diameter_m"] > 0.08                                     # the whole 9 cm top
+    assert r.timings_s["recapture"] > 0
+
+
+def test_a_cut_target_the_camera_cannot_reach_over_fails_with_the_reason(tmp_path):
+    seen = {}
+    r = run_pick(PickOptions(sim=True, object="box", seed=1, cell=_wide_cell(tmp_path), quiet=True, randomise=False),
+                 on_rig=lambda rig: seen.update(rig=rig), scenario=_at("box", 0.43, 0.0))
+    assert not [c for c, _ in seen["rig"].arm.commands if c.startswith("move")]     # refused before moving
+    assert not r.success and r.tool is None
+    assert "cut by the image edge" in r.failure_reason and "workspace" in r.failure_reason
+    assert len(r.captures) == 1 and r.captures[0]["cut_by_edge"]
+    assert [s["name"] for s in r.states] == ["initial"]
+
+
+def test_a_target_in_view_is_captured_once():
+    r = run_pick(PickOptions(sim=True, object="box", seed=2, quiet=True))
+    assert r.success and len(r.captures) == 1 and not r.captures[0]["cut_by_edge"]
+    assert "recapture" not in r.timings_s
