@@ -45,6 +45,9 @@ def _setup_train(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--pretrained", choices=("coco", "imagenet"),
                    help="start from torchvision's downloadable weights (needs the internet)")
+    p.add_argument("--weights", metavar="PATH",
+                   help="r50: start from torchvision's COCO weights on disk (maskrcnn_resnet50_fpn_coco-bf2d0c1e.pth), "
+                        "heads replaced for our classes as with --pretrained coco")
     p.add_argument("--init", help="start from a gripsense checkpoint (same arch and classes)")
     p.add_argument("--min-size", type=int, help="shorter image side fed to the network (light 320, r50 480)")
     p.add_argument("--max-minutes", type=float, help="stop after this long and save")
@@ -58,7 +61,7 @@ def _run_train(args) -> int:
     from gripsense.perception.train_detector import TrainConfig, evaluate, plot_losses, train
 
     config = TrainConfig(arch=args.arch, steps=args.steps, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
-                         pretrained=args.pretrained, init=args.init, min_size=args.min_size,
+                         pretrained=args.pretrained, weights=args.weights, init=args.init, min_size=args.min_size,
                          max_minutes=args.max_minutes, threads=args.threads, warmup_steps=min(50, args.steps // 4 + 1),
                          log_every=max(1, min(10, args.steps // 10)))
     history = train(args.dataset, args.out, config, progress=lambda line: print(line, file=sys.stderr, flush=True))

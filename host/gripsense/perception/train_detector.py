@@ -17,7 +17,8 @@ import numpy as np
 
 from gripsense.errors import ConfigError, InputError
 from gripsense.perception.coco import CocoInstances
-from gripsense.perception.detector import DEFAULT_MIN_SIZE, Detector, build_model, read_checkpoint, save_checkpoint
+from gripsense.perception.detector import (DEFAULT_MIN_SIZE, Detector, build_model, checkpoint_norm, read_checkpoint,
+                                           save_checkpoint)
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,7 @@ class TrainConfig:
     warmup_steps: int = 50
     seed: int = 0
     pretrained: str | None = None
+    weights: str | None = None  # torchvision's COCO weights file on disk (r50), used as pretrained="coco" would be
     init: str | None = None     # a gripsense checkpoint to start from
     min_size: int | None = None
     max_minutes: float | None = None
@@ -41,6 +43,8 @@ class TrainConfig:
             raise ConfigError(f"training steps {self.steps} and batch size {self.batch_size} must be at least 1")
         if not self.lr > 0:
             raise ConfigError(f"learning rate {self.lr} must be positive")
+        if self.weights is not None and self.init is not None:
+            raise ConfigError(f"--weights {self.weights} and --init {self.init} both give starting weights: give one")
 
 
 def _to_tensors(image: np.ndarray, target: dict, flip: bool):
@@ -69,13 +73,17 @@ def train(dataset: str | Path, out: str | Path, config: TrainConfig = TrainConfi
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     min_size = config.min_size or DEFAULT_MIN_SIZE[config.arch]
-    model = build_model(config.arch, len(data.classes) + 1, config.pretrained, min_size)
     if config.init:
         ckpt = read_checkpoint(config.init)
         if ckpt["arch"] != config.arch or ckpt["classes"] != data.classes:
             raise ConfigError(f"checkpoint {config.init} is a {ckpt['arch']} for {ckpt['classes']}: it must match "
                               f"--arch {config.arch} and the dataset's classes {data.classes}")
+        # Go on with the normalisation it was trained with (frozen statistics stay frozen).
+        norm, eps = checkpoint_norm(ckpt)
+        model = build_model(config.arch, len(data.classes) + 1, min_size=min_size, norm=norm, norm_eps=eps)
         model.load_state_dict(ckpt["state_dict"])
+    else:
+        model = build_model(config.arch, len(data.classes) + 1, config.pretrained, min_size, weights_path=config.weights)
     model.train()
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
