@@ -1,13 +1,16 @@
-"""The training-free depth segmenter against the synthetic camera's ground-truth masks."""
+"""The target's mask against the synthetic camera's ground truth: single objects, touching pairs, edge cuts."""
 
 import numpy as np
 import pytest
 
 from gripsense.camera import Frame, Intrinsics
+from gripsense.camera.shapes import CUP_LIP_WIDTH_M
 from gripsense.camera.synthetic import Placement, SyntheticCamera, overhead_view, scene_camera
 from gripsense.errors import InputError
 from gripsense.objects import get_object
-from gripsense.perception.segment import segment
+from gripsense.perception.depth_segment import depth_instances
+from gripsense.perception.segment import TargetMask, edge_contact, segment, segment_target
+from gripsense.pipeline.perceive import perceive
 
 
 def _iou(a, b):
@@ -47,10 +50,6 @@ def test_frame_without_depth_is_a_clear_error():
 
 # --- Scenes as they come: touching objects, an open cup, objects cut by the image edge ---
 
-from gripsense.camera.shapes import CUP_LIP_WIDTH_M
-from gripsense.perception.depth_segment import depth_instances
-from gripsense.perception.segment import TargetMask, edge_contact, segment_target
-from gripsense.pipeline.perceive import perceive
 
 BALL, BOX, CUP, BOTTLE = (get_object(n) for n in ("ball", "box", "paper_cup", "bottle"))
 PICK_HEIGHT_M = 0.475      # the pick's observation height (the cell's initial pose)

@@ -97,13 +97,13 @@ def table_heights(frame: Frame, params: DepthSegmentParams = DepthSegmentParams(
     depth = frame.depth_m
     with np.errstate(invalid="ignore"):
         valid = np.isfinite(depth) & (depth > 0)
-    vs, us = np.nonzero(valid)
-    if len(vs) < 3:
+    flat = np.flatnonzero(valid)
+    if len(flat) < 3:
         raise InputError("frame has no valid depth: check the camera's depth stream and the scene's distance")
     intr = frame.intrinsics
     rng = np.random.default_rng(params.seed)
-    pick = rng.choice(len(vs), min(params.plane_samples, len(vs)), replace=False)
-    v, u = vs[pick], us[pick]
+    pick = rng.choice(len(flat), min(params.plane_samples, len(flat)), replace=False)
+    v, u = np.divmod(flat[pick], depth.shape[1])
     z = depth[v, u].astype(np.float64)
     sample = np.stack([(u - intr.cx) * z / intr.fx, (v - intr.cy) * z / intr.fy, z], axis=1)
     plane = ransac_plane(sample, params.table_distance_m, rng, confidence=0.9999)
@@ -503,13 +503,17 @@ def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
     (where the stereo match failed on its own edge); other objects' pixels stay theirs."""
     import cv2
 
-    mask = (labels == k).astype(np.uint8)
+    sy, sx = find_objects((labels == k).astype(np.int32))[0]
+    y0, y1 = max(0, sy.start - 1), min(labels.shape[0], sy.stop + 1)
+    x0, x1 = max(0, sx.start - 1), min(labels.shape[1], sx.stop + 1)
+    crop = labels[y0:y1, x0:x1]
+    mask = (crop == k).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
-    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth
+    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth[y0:y1, x0:x1]
     out = labels.copy()
-    out[(filled.astype(bool) | grown) & ((labels == 0) | (labels == k))] = k
+    out[y0:y1, x0:x1][(filled.astype(bool) | grown) & ((crop == 0) | (crop == k))] = k
     return out
 
 

@@ -118,8 +118,8 @@ def build_model(arch: str, num_classes: int, pretrained: str | None = None, min_
             raise ConfigError("COCO weights exist only for the r50 detector: use --pretrained imagenet with light")
         weights = MobileNet_V3_Large_Weights.IMAGENET1K_V1 if pretrained else None
         # Frozen statistics only make sense for pretrained weights; from scratch they must learn.
-        norm = norm_layer or (misc_nn_ops.FrozenBatchNorm2d if pretrained else torch.nn.BatchNorm2d)
-        features = mobilenet_v3_large(weights=weights, norm_layer=norm).features
+        layer = norm_layer or (misc_nn_ops.FrozenBatchNorm2d if pretrained else torch.nn.BatchNorm2d)
+        features = mobilenet_v3_large(weights=weights, norm_layer=layer).features
         # Stages end where the stride doubles; tap strides 8, 16, 32 (and the last block), so
         # that small objects (a ball is 40 px across at 320 px) still get fine features.
         stages = [0] + [i for i, b in enumerate(features) if getattr(b, "_is_cn", False)] + [len(features) - 1]
