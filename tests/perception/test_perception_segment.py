@@ -141,12 +141,15 @@ def test_an_object_cut_by_the_image_edge_is_flagged(monkeypatch):
     cut = segment_target(SyntheticCamera(Placement(BOX, 0.30, 0.21), view, seed=0).capture())
     assert isinstance(cut, TargetMask) and cut.mask.any() and inside.mask.any()
     assert cut.cut_by_edge and not inside.cut_by_edge
-    # The D435i's left strip without depth counts as the edge of the image.
-    f = SyntheticCamera(Placement(BOX, 0.30, 0.15), view, seed=0).capture()
+    # The D435i's left strip without depth counts as the edge of the image where it meets the
+    # object; ten pixels short of it, it does not.
     v, u = np.nonzero(inside.mask)
-    f.depth_m[:, : u.min() - 1] = 0.0
-    assert segment_target(f).cut_by_edge
+    for strip_end, cut_expected in ((u.min(), True), (u.min() - 10, False)):
+        f = SyntheticCamera(Placement(BOX, 0.30, 0.15), view, seed=0).capture()
+        f.depth_m[:, :strip_end] = 0.0
+        assert segment_target(f).cut_by_edge == cut_expected
     assert edge_contact(inside.mask).pixels.shape == (0, 2)
+    assert edge_contact(cut.mask).cut
 
 
 def test_segment_is_segment_target_mask(monkeypatch):

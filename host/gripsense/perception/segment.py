@@ -35,9 +35,9 @@ class TargetMask:
 
 @dataclass
 class EdgeContact:
-    """Where a mask runs out of view: its pixels on the image border or against the band
-    without depth that is connected to the border (the D435i's left strip, where only one
-    imager sees)."""
+    """Where a mask runs out of view: its pixels on the image border, or on the border of the
+    valid depth where a strip without depth runs in from the image edge (the D435i's left strip,
+    where only one imager sees)."""
 
     pixels: np.ndarray        # (N,2) rows of (u, v): mask pixels at the cut
 
@@ -46,25 +46,26 @@ class EdgeContact:
         return len(self.pixels) >= EDGE_MIN_PX
 
 
-def edge_contact(mask: np.ndarray, depth_m: np.ndarray | None = None) -> EdgeContact:
-    """The mask's pixels at the image border, or next to pixels without depth connected to it."""
-    import cv2
+def _run_from_edge(no_depth: np.ndarray) -> np.ndarray:
+    """Per row, how many pixels from the left edge have no depth before the first with depth."""
+    first_valid = np.argmax(~no_depth, axis=1)
+    return np.where(no_depth.all(axis=1), no_depth.shape[1], first_valid)
 
+
+def edge_contact(mask: np.ndarray, depth_m: np.ndarray | None = None) -> EdgeContact:
+    """The mask's pixels within EDGE_MARGIN_PX of where the image, or the valid depth that
+    reaches in from its edge along the row or column, ends. A shadow without depth beside the
+    object is no edge: it does not run in from the image border along the object's row."""
     mask = np.asarray(mask, dtype=bool)
     h, w = mask.shape
-    m = EDGE_MARGIN_PX
-    at_border = np.zeros_like(mask)
-    at_border[:m], at_border[-m:], at_border[:, :m], at_border[:, -m:] = True, True, True, True
-    cut = mask & at_border
-    if depth_m is not None and mask.any():
-        no_depth = ~(np.isfinite(depth_m) & (depth_m > 0))
-        count, labels = cv2.connectedComponents(no_depth.astype(np.uint8), connectivity=4)
-        on_border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-        on_border = on_border[on_border > 0]
-        if len(on_border):
-            band = np.isin(labels, on_border)
-            near_band = cv2.dilate(band.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-            cut |= mask & near_band
+    no_depth = np.zeros(mask.shape, bool) if depth_m is None else ~(np.isfinite(depth_m) & (depth_m > 0))
+    cut = np.zeros_like(mask)
+    # (view of the image turned so that the edge is on the left, how to turn the result back)
+    for view, back in ((lambda a: a, lambda a: a), (lambda a: a[:, ::-1], lambda a: a[:, ::-1]),
+                       (lambda a: a.T, lambda a: a.T), (lambda a: a.T[:, ::-1], lambda a: a[:, ::-1].T)):
+        run = _run_from_edge(view(no_depth))
+        cols = np.arange(view(mask).shape[1])[None, :]
+        cut |= back(view(mask) & (cols < run[:, None] + EDGE_MARGIN_PX))
     v, u = np.nonzero(cut)
     return EdgeContact(np.stack([u, v], axis=1))
 
