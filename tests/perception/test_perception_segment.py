@@ -204,3 +204,22 @@ def test_a_piece_inside_another_outline_joins_it():
     found = depth_instances(f)
     assert found.count == 1
     assert found.target_mask[r < 60].all()
+
+
+def test_random_touching_pairs_seen_from_the_pick_pose(monkeypatch):
+    """Any two catalogue objects touching or up to 4 mm apart, any yaw and side (seeded): the target's own mask."""
+    from gripsense.camera.synthetic import random_placement
+    from gripsense.objects import OBJECTS
+    from gripsense.perception.synth_dataset import _touching
+
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    rng = np.random.default_rng(11)
+    names = list(OBJECTS)
+    ious = []
+    for i in range(12):
+        target = random_placement(OBJECTS[names[i % len(names)]], rng, area=((0.25, 0.31), (-0.05, 0.05)))
+        other = _touching(target, rng)
+        view = overhead_view(target.x_m, target.y_m, PICK_HEIGHT_M, azimuth_rad=float(rng.uniform(-np.pi, np.pi)))
+        f = SyntheticCamera(target, view, seed=i, others=[other]).capture()
+        ious.append(_iou(segment(f), f.truth.mask))
+    assert min(ious) >= 0.9, np.round(ious, 3)

@@ -9,12 +9,17 @@ object meets the wall of another (a ball against a box's side, a cup's rim again
 bottle). The smooth patches left ("cores") are labelled; the pixels at the cuts (limbs,
 steep walls, flying pixels) are handed to the neighbouring core they continue, never
 through pixels without depth (`_grow`). Then the pieces of one object are put back
-together (`_merge`): slivers into their main neighbour; pieces of one surface that noise
-cut apart (small steps and no valley across their border); a knob on an object (a bottle's
-neck, a valley along much of its outline); a wall hanging just below an edge across a band
-without depth (a cup's outer wall under its lip, seen obliquely); pieces inside another's
-outline (an open cup's floor and inner wall). The object nearest the image centre, where
-the arm pointed the camera, is the target.
+together (`_merge`): slivers into their main neighbour; pieces with a long border (a good
+share of the smaller one's outline) and no clear depth edge across it, unless it is a
+crease with the smaller piece below (a block hidden behind the bottle in front of it); a
+knob above its object (a bottle's neck on its shoulder) joins all the same; pieces with a
+smooth border and no valley, if the border is long or lies at the height of both pieces'
+tops near it (a strip of a cup's rim that holes cut from the rest; touching objects meet
+below their tops); a wall hanging just below an edge across a band without depth (a cup's
+outer wall under its lip, seen obliquely); pieces inside another's convex hull (an open
+cup's floor and inner wall inside its rim, a bottle's cap inside its shoulder that a
+shadow breaks). The object nearest the image centre, where the arm pointed the camera, is
+the target.
 
 What depth cannot separate: two objects whose touching faces meet at the same depth and
 slope (two boxes of one height side by side; a cup's far inner wall seen obliquely from
@@ -48,12 +53,17 @@ class DepthSegmentParams:
     jump_sigmas: float = 3.0          # a jump beyond 3 sigma of two pixels' noise difference is no noise
     max_slope_deg: float = 70.0       # assumption: steeper surfaces (to the image plane) are edges, not faces
     min_core_px: int = 30             # smooth patches smaller than this (stray points, limb slivers) are edges
-    enclosed_share: float = 0.9       # a piece this much inside another's outline belongs to it (a cup's inside)
+    enclosed_share: float = 0.9       # a piece this much inside another's convex hull belongs to it (a cup's inside)
     crease_baseline_px: int = 2       # slopes either side of a crease are measured over this many pixels
     crease_smooth_px: int = 5         # ... each end averaged over this many pixels across (noise / sqrt(5))
     min_crease_tan: float = 1.0       # assumption: a bend of less than this (tan, 45 deg from flat) is no crease
-    merge_step_ratio: float = 1.5     # a border whose steps exceed this x the jump threshold is a depth edge
+    valley_tan: float = 2.5           # assumption: along a border, a median bend beyond this (tan) is a valley
+    smooth_step_ratio: float = 1.1    # a border whose steps stay within this x the jump threshold is smooth
+    edge_step_ratio: float = 2.0      # ... beyond this x it is a depth edge
     attached_share: float = 0.2       # a border this share of a piece's outline attaches it (a bottle's neck)
+    smooth_share: float = 0.12        # ... a smooth border needs this share (touching objects: 2-11 %)
+    valley_depth_m: float = 0.010     # ... or it lies at most this far below both pieces' tops near it (assumption)
+    valley_radius_px: int = 15        # ... tops taken within this many pixels of the border (1 cm at 0.45 m)
     attach_gap_px: int = 5            # ... also across a band without depth this wide (a cup's wall under its lip)
     attach_drop_m: float = 0.025      # ... when it hangs at most this far below the other's edge (assumption)
     grow_waves: int = 60              # edge pixels are handed to cores at most this many pixels away
@@ -284,8 +294,8 @@ class Border:
 
     pairs: int
     step_ratio: float       # median depth step across the border, in units of jump_threshold_m
-    bend_tan: float         # mean change of slope across it, tan units: negative = concave crease
-    bend_sem: float         # standard error of that mean
+    bend_tan: float         # median change of slope across it, tan units: negative = concave crease
+    bend_sem: float         # standard error of that median (from the median absolute deviation)
     jump_share: float = 0.0  # share of border pairs within a pixel of a depth jump
     outline_share: float = 0.0  # the border's share of the smaller object's outline
 
@@ -341,8 +351,11 @@ def borders(labels: np.ndarray, depth: np.ndarray, fx_px: float, near_jump: np.n
     for key in np.unique(keys):
         sel = keys == key
         bend = bends[sel][np.isfinite(bends[sel])]
-        mean = float(bend.mean()) if len(bend) else 0.0
-        sem = float(bend.std() / np.sqrt(len(bend))) if len(bend) > 1 else np.inf
+        # Median and a MAD-based standard error: flying pixels and stray points at a border
+        # give single bends of tens of tan units either way.
+        mean = float(np.median(bend)) if len(bend) else 0.0
+        mad = float(np.median(np.abs(bend - mean))) * 1.4826 if len(bend) > 1 else np.inf
+        sem = 1.2533 * mad / np.sqrt(len(bend)) if len(bend) > 1 else np.inf
         a, b = int(key // n), int(key % n)
         out[(a, b)] = Border(int(sel.sum()), float(np.nanmedian(ratios[sel])), mean, sem, float(jumpy[sel].mean()),
                              float(sel.sum() / max(1.0, min(outline[a], outline[b]))))
@@ -390,6 +403,26 @@ def _join_hanging(labels: np.ndarray, heights: np.ndarray, count: int, params: D
                 union.join(int(a), int(b))
 
 
+def _near_border(labels: np.ndarray, a: int, b: int, heights: np.ndarray, radius_px: int) -> tuple[float, float, float]:
+    """(top of a, top of b, border height), m: each piece's 90th-percentile height within
+    `radius_px` of where they touch, and the median height of the touching pixels (NaN: none)."""
+    import cv2
+
+    sa, sb = find_objects((labels == a).astype(np.uint8))[0], find_objects((labels == b).astype(np.uint8))[0]
+    r = radius_px + 1
+    y0, y1 = max(0, min(sa[0].start, sb[0].start) - r), max(sa[0].stop, sb[0].stop) + r
+    x0, x1 = max(0, min(sa[1].start, sb[1].start) - r), max(sa[1].stop, sb[1].stop) + r
+    crop, h = labels[y0:y1, x0:x1], heights[y0:y1, x0:x1]
+    ma, mb = crop == a, crop == b
+    cross = np.ones((3, 3), np.uint8)
+    border = (ma & cv2.dilate(mb.astype(np.uint8), cross).astype(bool)) | (mb & cv2.dilate(ma.astype(np.uint8), cross).astype(bool))
+    border &= np.isfinite(h)
+    near = cv2.dilate(border.astype(np.uint8), np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)).astype(bool)
+    tops = [float(np.percentile(h[m & near & np.isfinite(h)], 90)) if (m & near & np.isfinite(h)).any() else np.nan
+            for m in (ma, mb)]
+    return tops[0], tops[1], float(np.median(h[border])) if border.any() else np.nan
+
+
 def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarray, fx_px: float,
            near_jump: np.ndarray, params: DepthSegmentParams) -> np.ndarray:
     """Join the pieces of one object: slivers into their main neighbour, pieces of one surface
@@ -406,29 +439,44 @@ def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarra
         around = [(b.pairs, j if i == k else i) for (i, j), b in touching.items() if k in (i, j)]
         if around:
             union.join(int(k), max(around)[1])
-    # Pieces of one object: no depth edge across the border (steps within merge_step_ratio of
-    # the jump threshold), and either no concave crease (one surface that noise cut apart, a
-    # steep wall) or a border that is a good share of the smaller piece's outline (a bottle's
-    # neck on its shoulder). Touching objects meet at a concave crease along a short border.
+    # Pieces of one object: a border that is a good share of the smaller piece's outline with no
+    # clear depth edge across it, and no crease (a strip of steep wall) or a knob above (a
+    # bottle's neck on its shoulder); or a smooth border with no valley, either a good share of
+    # the outline too or at the height of both pieces' tops near it (a strip of a cup's rim that
+    # holes cut from the rest). Touching objects meet along a short border (2-11 % of the smaller
+    # one's outline in the tests' scenes), across a depth edge or in a valley below their tops.
+    area = np.bincount(labels.ravel(), minlength=count + 1)
     for (i, j), b in touching.items():
-        concave = b.bend_tan < -params.min_crease_tan and b.bend_tan < -params.jump_sigmas * b.bend_sem
-        attached = b.outline_share >= params.attached_share
-        if b.step_ratio <= params.merge_step_ratio and (attached or not concave):
+        smooth = b.step_ratio <= params.smooth_step_ratio and b.bend_tan >= -params.valley_tan
+        attached = b.outline_share >= params.attached_share and b.step_ratio <= params.edge_step_ratio
+        if not (smooth or attached):
+            continue
+        top_i, top_j, at = _near_border(labels, i, j, heights, params.valley_radius_px)
+        small_top, big_top = (top_i, top_j) if area[i] <= area[j] else (top_j, top_i)
+        # A knob stands on its object (a bottle's neck above its shoulder); a piece behind an
+        # object it touches (a block the bottle in front hides) bends into a valley below it.
+        knob = small_top > big_top
+        if attached and (b.bend_tan >= -params.min_crease_tan or knob):
+            union.join(i, j)
+        elif smooth and (b.outline_share >= params.smooth_share
+                         or min(top_i, top_j) - at <= params.valley_depth_m):
             union.join(i, j)
     merged = union.roots()[labels]
     roots = union.roots()
     valleys = {(min(roots[i], roots[j]), max(roots[i], roots[j])) for (i, j), b in touching.items()
-               if b.bend_tan < -params.min_crease_tan and b.bend_tan < -params.jump_sigmas * b.bend_sem}
+               if b.bend_tan < -params.valley_tan}
     _join_hanging(merged, heights, count, params, union, valleys)
     merged = union.roots()[labels]
-    # Pieces inside another object's outline (a cup's floor and inner wall inside its rim) belong to it.
+    # Pieces inside another object's outline belong to it: a cup's floor and inner wall inside
+    # its rim, a bottle's cap inside its shoulder. The outline is the convex hull, because a
+    # shadow without depth may break the ring (the stereo and projector shadows beside the neck).
     area = np.bincount(merged.ravel(), minlength=count + 1)
     boxes = find_objects(merged)
     for k in np.nonzero(area[1:] >= params.min_area_px)[0] + 1:
         crop = merged[boxes[k - 1]]
         contours, _ = cv2.findContours((crop == k).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         filled = np.zeros(crop.shape, np.uint8)
-        cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+        cv2.drawContours(filled, [cv2.convexHull(np.concatenate(contours))], -1, 1, thickness=cv2.FILLED)
         inside = np.bincount(crop[filled.astype(bool)], minlength=count + 1)
         for j in np.nonzero(inside[1:] >= params.enclosed_share * np.maximum(area[1:], 1))[0] + 1:
             if j != k and area[j] > 0:
@@ -499,8 +547,9 @@ def _label_objects(fg: np.ndarray, depth: np.ndarray, heights: np.ndarray, fx: f
 
 
 def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
-    """Object k with its holes without depth filled, and a one-pixel rim of depth-less pixels
-    (where the stereo match failed on its own edge); other objects' pixels stay theirs."""
+    """Object k with the pixels without depth inside its convex hull (holes, and shadows that
+    the stereo and projector cast on its own lower parts), and a one-pixel rim of depth-less
+    pixels (where the stereo match failed on its own edge); other objects' pixels stay theirs."""
     import cv2
 
     sy, sx = find_objects((labels == k).astype(np.int32))[0]
@@ -510,10 +559,10 @@ def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
     mask = (crop == k).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
-    cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+    cv2.drawContours(filled, [cv2.convexHull(np.concatenate(contours))], -1, 1, thickness=cv2.FILLED)
     grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth[y0:y1, x0:x1]
     out = labels.copy()
-    out[y0:y1, x0:x1][(filled.astype(bool) | grown) & ((crop == 0) | (crop == k))] = k
+    out[y0:y1, x0:x1][((filled.astype(bool) & no_depth[y0:y1, x0:x1]) | grown | (crop == k)) & ((crop == 0) | (crop == k))] = k
     return out
 
 
