@@ -240,11 +240,12 @@ def _grow(labels: np.ndarray, free: np.ndarray, depth: np.ndarray, threshold: np
     z = depth.reshape(-1)
     thr = threshold.reshape(-1)
     crease_h, crease_v = breaks.crease_h.reshape(-1), breaks.crease_v.reshape(-1)
-    idx = np.flatnonzero(free.reshape(-1) & (flat == 0))
+    pending = free.reshape(-1) & (flat == 0)
     for phase in (0, 1, 2):
+        idx = np.flatnonzero(pending)          # each phase starts with every pixel still free
         for _ in range(waves):
             if idx.size == 0:
-                return
+                break
             row, col = np.divmod(idx, W)
             best = np.zeros(idx.size, dtype=flat.dtype)
             best_dz = np.full(idx.size, np.inf, dtype=np.float32)
@@ -265,8 +266,15 @@ def _grow(labels: np.ndarray, free: np.ndarray, depth: np.ndarray, threshold: np
             got = best > 0
             if not got.any():
                 break
-            flat[idx[got]] = best[got]
-            idx = idx[~got]
+            new = idx[got]
+            flat[new] = best[got]
+            pending[new] = False
+            # Only pixels beside the ones just labelled can change in the next wave.
+            r, c = np.divmod(new, W)
+            around = np.concatenate([new[c > 0] - 1, new[c < W - 1] + 1, new[r > 0] - W, new[r < H - 1] + W])
+            idx = np.unique(around[pending[around]])
+        if not pending.any():
+            return
 
 
 class _Union:
@@ -403,12 +411,15 @@ def _join_hanging(labels: np.ndarray, heights: np.ndarray, count: int, params: D
                 union.join(int(a), int(b))
 
 
-def _near_border(labels: np.ndarray, a: int, b: int, heights: np.ndarray, radius_px: int) -> tuple[float, float, float]:
+def _near_border(labels: np.ndarray, a: int, b: int, heights: np.ndarray, radius_px: int,
+                 boxes: list | None = None) -> tuple[float, float, float]:
     """(top of a, top of b, border height), m: each piece's 90th-percentile height within
-    `radius_px` of where they touch, and the median height of the touching pixels (NaN: none)."""
+    `radius_px` of where they touch, and the median height of the touching pixels (NaN: none).
+    `boxes`: find_objects(labels), when the caller has it."""
     import cv2
 
-    sa, sb = find_objects((labels == a).astype(np.uint8))[0], find_objects((labels == b).astype(np.uint8))[0]
+    boxes = boxes if boxes is not None else find_objects(labels)
+    sa, sb = boxes[a - 1], boxes[b - 1]
     r = radius_px + 1
     y0, y1 = max(0, min(sa[0].start, sb[0].start) - r), max(sa[0].stop, sb[0].stop) + r
     x0, x1 = max(0, min(sa[1].start, sb[1].start) - r), max(sa[1].stop, sb[1].stop) + r
@@ -446,12 +457,13 @@ def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarra
     # holes cut from the rest). Touching objects meet along a short border (2-11 % of the smaller
     # one's outline in the tests' scenes), across a depth edge or in a valley below their tops.
     area = np.bincount(labels.ravel(), minlength=count + 1)
+    boxes = find_objects(labels)
     for (i, j), b in touching.items():
         smooth = b.step_ratio <= params.smooth_step_ratio and b.bend_tan >= -params.valley_tan
         attached = b.outline_share >= params.attached_share and b.step_ratio <= params.edge_step_ratio
         if not (smooth or attached):
             continue
-        top_i, top_j, at = _near_border(labels, i, j, heights, params.valley_radius_px)
+        top_i, top_j, at = _near_border(labels, i, j, heights, params.valley_radius_px, boxes)
         small_top, big_top = (top_i, top_j) if area[i] <= area[j] else (top_j, top_i)
         # A knob stands on its object (a bottle's neck above its shoulder); a piece behind an
         # object it touches (a block the bottle in front hides) bends into a valley below it.
