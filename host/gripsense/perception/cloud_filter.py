@@ -4,11 +4,12 @@ A mask from any segmenter is a little too large or too small, and a D435i report
 depths in every frame. Both decisions (vacuum and jaw) read the same cleaned cloud, so that they
 judge the same object. Three steps, each counted in `CleanCloud`:
 
-1. the table band: points within `table_band_m` above the table (base z = `table_z_m`) are the
-   table the mask spilled onto, not the object. The band follows the noise the ring itself shows
-   (3.5 robust sigma, see `band_for`), between 3 and 6 mm: a plate's floor or a lying pen stand
-   higher than that, a 2 mm-noise table ring spreads to about 7 mm and is only partly removed here;
-   the outlier step takes what is left of it where it is sparse;
+1. the table band: points within `table_band_m` above the table (base z = `table_z_m`) and
+   outside the outline of the object's higher points are the table the mask spilled onto, not
+   the object. The band follows the noise the ring itself shows (3.5 robust sigma, see
+   `band_for`), between 3 and 6 mm; a 2 mm-noise table ring spreads to about 7 mm and is only
+   partly removed here, the outlier step takes what is left of it where it is sparse. Low points
+   inside the outline stay: a plate's floor 6 mm up, enclosed by its rim, is the plate;
 2. statistical outliers (20 neighbours, 2 standard deviations; Open3D's counting): isolated
    stray points (speckle, multipath) and the flying pixels along depth edges;
 3. clusters: points linked through occupied `cluster_cell_m` voxels (26-neighbourhood); the
@@ -84,6 +85,24 @@ def band_for(heights_m: np.ndarray, params: CloudFilterParams = CloudFilterParam
     return float(np.clip(params.ring_sigmas * sigma, params.min_band_m, params.max_band_m))
 
 
+def _inside_outline(outline_xy: np.ndarray, xy: np.ndarray, cell_m: float) -> np.ndarray:
+    """Which of the points `xy` lie inside the filled outline of `outline_xy` (seen from above),
+    one cell in from its edge: the table ring lies outside an object, a plate's floor inside."""
+    origin = outline_xy.min(axis=0) - 2 * cell_m
+    ij = np.floor((outline_xy - origin) / cell_m).astype(np.int64)
+    shape = ij.max(axis=0) + 3
+    if np.prod(shape) > 10_000_000:
+        return np.zeros(len(xy), dtype=bool)
+    grid = np.zeros(shape, dtype=bool)
+    grid[ij[:, 0], ij[:, 1]] = True
+    grid = ndimage.binary_erosion(ndimage.binary_fill_holes(ndimage.binary_closing(grid)))
+    kl = np.floor((xy - origin) / cell_m).astype(np.int64)
+    ok = np.all((kl >= 0) & (kl < shape), axis=1)
+    out = np.zeros(len(xy), dtype=bool)
+    out[ok] = grid[kl[ok, 0], kl[ok, 1]]
+    return out
+
+
 def _clusters(points: np.ndarray, cell_m: float) -> np.ndarray:
     """Cluster label of each point (0, 1, ... by decreasing size): voxels linked by 26-neighbourhood."""
     keys = np.floor((points - points.min(axis=0)) / cell_m).astype(np.int64)
@@ -109,7 +128,10 @@ def clean_object_cloud(points, params: CloudFilterParams = CloudFilterParams()) 
         return CleanCloud(cloud, kept, params.min_band_m, 0, 0, 0)
     heights = cloud[:, 2] - params.table_z_m
     band = band_for(heights, params)
-    kept &= heights > band
+    low = heights <= band
+    if low.any() and (~low).sum() >= params.min_points:
+        low &= ~_inside_outline(cloud[~low, :2], cloud[:, :2], params.cluster_cell_m)
+    kept &= ~low
     removed_table = int(n - kept.sum())
     removed_outliers = removed_clusters = 0
     idx = np.nonzero(kept)[0]

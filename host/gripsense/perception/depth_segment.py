@@ -42,6 +42,8 @@ from gripsense.perception.geometry import ransac_plane
 class DepthSegmentParams:
     table_distance_m: float = 0.004   # RANSAC threshold for the table: 4 sigma of D435i noise at 0.5 m
     min_height_m: float = 0.006       # above the table by more than this is an object
+    enclosed_min_height_m: float = 0.003  # inside an object's outline, this little above the table is still
+                                      # the object (3 sigma of the noise at 0.45 m): a plate's floor
     min_area_px: int = 150            # smaller objects are noise; smaller pieces of one join a neighbour
     plane_samples: int = 6000         # points used to find the table (the plane is then applied to all)
     seed: int = 0
@@ -529,7 +531,8 @@ def depth_instances(frame: Frame, params: DepthSegmentParams = DepthSegmentParam
     dist[0] = np.inf
     target = int(np.argmin(dist)) if np.isfinite(dist.min()) else 0
     if target:
-        labels = _fill_holes(labels, target, ~(np.isfinite(frame.depth_m) & (frame.depth_m > 0)))
+        labels = _fill_holes(labels, target, ~(np.isfinite(frame.depth_m) & (frame.depth_m > 0)), heights,
+                             params.enclosed_min_height_m)
     return DepthInstances(labels, count, target, heights)
 
 
@@ -558,10 +561,13 @@ def _label_objects(fg: np.ndarray, depth: np.ndarray, heights: np.ndarray, fx: f
     return renumber[labels]
 
 
-def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
+def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray, heights: np.ndarray | None = None,
+                enclosed_min_height_m: float = 0.003) -> np.ndarray:
     """Object k with the pixels without depth inside its convex hull (holes, and shadows that
-    the stereo and projector cast on its own lower parts), and a one-pixel rim of depth-less
-    pixels (where the stereo match failed on its own edge); other objects' pixels stay theirs."""
+    the stereo and projector cast on its own lower parts), a one-pixel rim of depth-less
+    pixels (where the stereo match failed on its own edge), and the low surfaces its own outline
+    encloses that stand clear of the table (a plate's floor 6 mm up, below `min_height_m`);
+    other objects' pixels stay theirs."""
     import cv2
 
     sy, sx = find_objects((labels == k).astype(np.int32))[0]
@@ -573,8 +579,14 @@ def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray) -> np.ndarray:
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, [cv2.convexHull(np.concatenate(contours))], -1, 1, thickness=cv2.FILLED)
     grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth[y0:y1, x0:x1]
+    take = (filled.astype(bool) & no_depth[y0:y1, x0:x1]) | grown | (crop == k)
+    if heights is not None:
+        outline = np.zeros_like(mask)
+        cv2.drawContours(outline, contours, -1, 1, thickness=cv2.FILLED)
+        with np.errstate(invalid="ignore"):
+            take |= outline.astype(bool) & (heights[y0:y1, x0:x1] > enclosed_min_height_m)
     out = labels.copy()
-    out[y0:y1, x0:x1][((filled.astype(bool) & no_depth[y0:y1, x0:x1]) | grown | (crop == k)) & ((crop == 0) | (crop == k))] = k
+    out[y0:y1, x0:x1][take & ((crop == 0) | (crop == k))] = k
     return out
 
 

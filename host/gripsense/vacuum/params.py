@@ -36,6 +36,9 @@ Beyond the paper (each can be switched off to run the paper's algorithm as print
   3.4 cm decision circle (half its largest principal curvature times 17 mm squared). A 6.8 cm
   ball's cap departs 4.2 mm, a 14 cm ball's 2.1 mm, a lying 5 cm cylinder's 5.8 mm; the cup's
   lip (assumption: a soft 17 mm flat cup conforms to well under 1 mm) would not seal on them.
+- max_face_tilt_deg = 25: a face whose normal leans further from up is not a suction face: the
+  cup would carry the object in shear, and the tool reaches it only tilted far from its
+  downward pose (the paper ranks faces by this angle; we also bound it). None: no bound.
 """
 
 from __future__ import annotations
@@ -75,6 +78,7 @@ class VacuumParams:
     min_block_points: int = 10
     check_flatness: bool = True
     max_sag_m: float = 0.001
+    max_face_tilt_deg: float | None = 25.0
     seed: int = 0
 
     def __post_init__(self):
@@ -104,7 +108,7 @@ class VacuumParams:
     def paper(cls, **overrides) -> "VacuumParams":
         """The algorithm exactly as the paper describes it (no support, clearance or CoM checks)."""
         values = dict(require_support=False, check_clearance=False, check_com=False, circle="hull_centre",
-                      adaptive_noise=False, check_flatness=False)
+                      adaptive_noise=False, check_flatness=False, max_face_tilt_deg=None)
         values.update(overrides)
         return cls(**values)
 
