@@ -57,10 +57,13 @@ def fit_plane(points: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.nda
 
 def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator | int = 0,
                  confidence: float = 0.99999999, max_iterations: int = 1000, batch: int = 16,
-                 refit: bool = True, adaptive: bool = True) -> Plane | None:
+                 refit: bool = True, adaptive: bool = True, up: np.ndarray | None = None,
+                 max_tilt_rad: float | None = None) -> Plane | None:
     """The plane with most points within `distance_m`, or None when there are fewer than 3 points.
 
     adaptive=False runs all `max_iterations` hypotheses (for comparisons with fixed-count RANSAC).
+    With `up` and `max_tilt_rad`, only planes whose normal lies within that angle of `up` (either
+    sign) are hypotheses: the search looks for the faces a tool can use and spends nothing on sides.
     """
     n = len(points)
     if n < 3:
@@ -74,6 +77,8 @@ def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator
     P = (points - origin).astype(np.float32)   # centred float32: accurate enough and twice as fast
     X, Y, Z = (np.ascontiguousarray(P[:, i]) for i in range(3))
     thr = np.float32(distance_m)
+    min_cos = None if up is None or max_tilt_rad is None else float(np.cos(max_tilt_rad))
+    up_axis = None if up is None else np.asarray(up, dtype=float) / np.linalg.norm(up)
     best_count, best_normal, best_d = 0, None, 0.0
     needed, done = max_iterations, 0
     while done < min(needed, max_iterations):
@@ -90,6 +95,8 @@ def ransac_plane(points: np.ndarray, distance_m: float, rng: np.random.Generator
             if norms[k] < 1e-12:
                 continue        # collinear or repeated sample
             nx, ny, nz = normals[k] / norms[k]
+            if min_cos is not None and abs(nx * up_axis[0] + ny * up_axis[1] + nz * up_axis[2]) < min_cos:
+                continue        # a side, not a face the tool can use
             d = -(nx * p0[k, 0] + ny * p0[k, 1] + nz * p0[k, 2])
             count = int(np.count_nonzero(np.abs(nx * X + ny * Y + nz * Z + d) < thr))
             if count > best_count:

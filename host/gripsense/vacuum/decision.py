@@ -306,8 +306,13 @@ def check(points_base, params: VacuumParams = VacuumParams(), viewpoint=None, co
     for _ in range(params.max_planes):
         if len(remaining) < params.min_plane_points:
             break
+        # Beyond the paper, faces that lean too far for the cup are not searched for at all, so
+        # the three planes are three candidate suction faces (a bottle's shoulder facets would
+        # otherwise use them up before its cap).
+        lean = None if params.max_face_tilt_deg is None else np.radians(params.max_face_tilt_deg)
         plane = ransac_plane(cloud[remaining], params.ransac_distance_m, rng, params.ransac_confidence,
-                             params.ransac_max_iterations)
+                             params.ransac_max_iterations, up=BASE_Z if lean is not None else None,
+                             max_tilt_rad=lean)
         if plane is None or len(plane.inliers) < params.min_plane_points:
             break
         face, slab, noise = _grow_face(cloud[remaining], plane, params)
