@@ -67,6 +67,7 @@ class SceneResult:
     pick_right: bool = False
     error: str = ""
     cloud_points: int = 0
+    captures: int = 1                         # frames taken: more than one when the target was cut by the edge
     times_s: dict = field(default_factory=dict)
 
     @property
@@ -84,7 +85,7 @@ class SceneResult:
                "diameter_m": None if self.diameter_m is None else round(self.diameter_m, 5),
                "vacuum_right": self.vacuum_right, "vacuum_point_ok": self.vacuum_point_ok, "refused_right": self.refused_right,
                "pick_right": self.pick_right,
-               "cloud_points": self.cloud_points, "reason": self.reason, "error": self.error}
+               "cloud_points": self.cloud_points, "captures": self.captures, "reason": self.reason, "error": self.error}
         for tag, j in (("jaw", self.jaw), ("pca", self.jaw_pca)):
             d = j.to_dict() if j is not None else {}
             for k in ("right", "approach_err_deg", "axis_err_deg", "centre_err_mm", "pad_overlap_mm", "tcp_z_mm", "failures"):
@@ -108,12 +109,30 @@ def judge_scene(scene: Scene, config: EvalConfig) -> SceneResult:
     result.times_s["render"] = rendered.render_s
     result.times_s["frame"] = time.perf_counter() - t0
     mask = None
+    frame, T_base_camera = rendered.frame, scene.T_base_camera
     if config.mask == "detector":
         mask = detector_mask(rendered.frame.truth.mask, np.random.default_rng([scene.seed, 7]))
+    else:
+        # As the pick does (pipeline/pick.py): a target cut by the image edge is captured again
+        # from a camera slid over it (pipeline/recapture.py), at most MAX_RECAPTURES times. The
+        # suite re-renders its own scene from that pose; the arm's workspace is not checked here.
+        from dataclasses import replace
+
+        from gripsense.perception.segment import segment_target
+        from gripsense.pipeline.recapture import MAX_RECAPTURES, recapture_view
+
+        tm = segment_target(frame)
+        while tm.cut_by_edge and result.captures <= MAX_RECAPTURES:
+            view = recapture_view(frame, tm.mask, T_base_camera)
+            T_base_camera = view.T_base_camera
+            frame = render(replace(scene, T_base_camera=T_base_camera)).frame
+            result.captures += 1
+            tm = segment_target(frame)
+        mask = tm.mask
     timings: dict = {}
     t1 = time.perf_counter()
     try:
-        p = perceive(rendered.frame, scene.T_base_camera, timings, grasp_model=config.grasp_model, mask=mask)
+        p = perceive(frame, T_base_camera, timings, grasp_model=config.grasp_model, mask=mask)
     except NoObjectFound as exc:
         result.reason = str(exc)
         result.times_s["perceive"] = time.perf_counter() - t1
@@ -180,6 +199,7 @@ def aggregate(results: list[SceneResult]) -> dict:
         "too_wide_refused": sum(bool(r.refused_right) for r in wide),
         "pick_right": sum(r.pick_right for r in results),
         "no_object": sum(not r.found and not r.error for r in results),
+        "recaptured": sum(r.captures > 1 for r in results),
         "errors": sum(bool(r.error) for r in results),
         "median_axis_err_deg": _median([r.jaw.axis_err_deg for r in shaped if r.jaw]),
         "median_axis_err_deg_pca": _median([r.jaw_pca.axis_err_deg for r in shaped if r.jaw_pca]),
