@@ -28,6 +28,8 @@ from scipy import ndimage
 from gripsense.errors import ConfigError
 from gripsense.perception.geometry import as_points, statistical_inliers
 
+CELL_SPACINGS = 2.5                    # cluster voxels of at least this many median point spacings
+
 
 @dataclass(frozen=True)
 class CloudFilterParams:
@@ -38,7 +40,8 @@ class CloudFilterParams:
     outlier_neighbours: int = 20       # PCL's and Open3D's tutorial values
     outlier_std_ratio: float = 2.0
     cluster_cell_m: float = 0.005      # 2.5 point spacings of a 2 mm-voxel cloud: gaps of one missing
-                                       # pixel row stay linked, a stray point 1 cm away does not
+                                       # pixel row stay linked, a stray point 1 cm away does not; a
+                                       # sparser cloud links at CELL_SPACINGS of its own spacing
     min_cluster_share: float = 0.05    # a second cluster this large is part of the object
     min_points: int = 30               # below this nothing is filtered (too little to judge)
 
@@ -135,13 +138,16 @@ def clean_object_cloud(points, params: CloudFilterParams = CloudFilterParams()) 
     removed_table = int(n - kept.sum())
     removed_outliers = removed_clusters = 0
     idx = np.nonzero(kept)[0]
+    spacing: list[float] = []
     if len(idx) >= params.min_points:
-        inl = statistical_inliers(cloud[idx], params.outlier_neighbours, params.outlier_std_ratio)
+        inl = statistical_inliers(cloud[idx], params.outlier_neighbours, params.outlier_std_ratio, spacing)
         removed_outliers = int((~inl).sum())
         kept[idx[~inl]] = False
         idx = idx[inl]
     if len(idx) >= params.min_points:
-        labels = _clusters(cloud[idx], params.cluster_cell_m)
+        # A sparse cloud (a resampled training cloud, a far object) links at its own spacing.
+        cell = max(params.cluster_cell_m, CELL_SPACINGS * spacing[0]) if spacing else params.cluster_cell_m
+        labels = _clusters(cloud[idx], cell)
         sizes = np.bincount(labels)
         keep_label = (sizes >= params.min_cluster_share * len(idx))
         keep_label[0] = True

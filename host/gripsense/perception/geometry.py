@@ -156,13 +156,16 @@ def nearest_neighbours(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarr
     return np.sqrt(np.maximum(d2.astype(np.float64), 0.0)), idx.astype(np.int64)
 
 
-def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: float = 2.0) -> np.ndarray:
+def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: float = 2.0,
+                        spacing: list | None = None) -> np.ndarray:
     """Boolean mask of points whose mean distance to their `neighbours` nearest is below
     mean + std_ratio * std of all such means.
 
     Counted exactly as Open3D's remove_statistical_outlier counts (so both keep the same
     points): the point itself is one of its `neighbours` (distance 0), the spread is the
     sample standard deviation, and a point whose neighbours all coincide with it is dropped.
+    A list given as `spacing` receives the median distance from a point to its nearest other
+    point (the cloud's sampling), which the search measured anyway.
     """
     n = len(points)
     if neighbours < 1:
@@ -170,6 +173,8 @@ def statistical_inliers(points: np.ndarray, neighbours: int = 20, std_ratio: flo
     if n <= neighbours:
         return np.ones(n, dtype=bool)
     dist, _ = nearest_neighbours(points, neighbours)
+    if spacing is not None and dist.shape[1] > 1:
+        spacing.append(float(np.median(dist[:, 1])))
     mean = dist.mean(axis=1)
     valid = mean > 0
     mu = mean[valid].mean()
