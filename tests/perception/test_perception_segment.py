@@ -223,3 +223,44 @@ def test_random_touching_pairs_seen_from_the_pick_pose(monkeypatch):
         f = SyntheticCamera(target, view, seed=i, others=[other]).capture()
         ious.append(_iou(segment(f), f.truth.mask))
     assert min(ious) >= 0.9, np.round(ious, 3)
+
+
+# --- The held-out suite's failing cup (issue 11): a cup off the image centre beside a bottle ---
+# The camera looks down at the pick area's centre, as from the pick's initial pose, and the cup
+# stands 9 cm from it, so the cup is seen obliquely: its near rim is cut from the rest by the
+# inner wall seen edge-on (no depth), its floor is seen past a rim that is missing on the near
+# side, and a bottle stands against its far side.
+
+PICK_AREA_CENTRE = (0.275, 0.0)     # data/cell.example.toml [pick_area]: x 0.22-0.33, y -0.09..0.09 m
+
+
+def _cup_off_centre(rest, gap_m, angle_deg, seed, sensor="rms1mm"):
+    """(frame, bottle's mask): the cup 9 cm from the view's centre at `angle_deg`, the bottle
+    (`rest` "upright" or "lying" with its base towards the cup) beyond it, `gap_m` from its rim."""
+    from gripsense.camera.sensor import SENSOR_CONDITIONS
+
+    cx, cy = PICK_AREA_CENTRE
+    a = np.radians(angle_deg)
+    u = np.array([np.cos(a), np.sin(a)])                      # out of the image centre, through the cup
+    cup_xy = np.array([cx, cy]) + 0.09 * u
+    reach = CUP.radius_m + CUP_LIP_WIDTH_M + gap_m
+    reach += BOTTLE.height_m / 2 if rest == "lying" else BOTTLE.radius_m
+    bottle = Placement(BOTTLE, *(cup_xy + reach * u), yaw_rad=float(a), rest=rest)
+    cam = SyntheticCamera(Placement(CUP, *cup_xy), overhead_view(cx, cy, PICK_HEIGHT_M), seed=seed,
+                          others=[bottle], sensor=SENSOR_CONDITIONS[sensor])
+    frame, ids = cam.capture_instances()
+    return frame, ids == 1
+
+
+@pytest.mark.parametrize("rest, gap_m", [("lying", 0.0), ("upright", 0.003)])
+def test_a_cup_seen_off_centre_beside_a_bottle_is_one_object_of_its_own(rest, gap_m, monkeypatch):
+    # Before: the near rim became an object of its own and, nearest the image centre, the target
+    # (IoU 0.02-0.03); or the cup's rim, at the top of the cup but far below the upright bottle's
+    # top near their border (or above the lying one's), was judged one surface with it (0.57-0.60).
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    for angle in (220, 290):
+        for seed in range(4):
+            f, bottle = _cup_off_centre(rest, gap_m, angle, seed)
+            tm = segment_target(f)
+            assert _iou(tm.mask, f.truth.mask) >= 0.95, (angle, seed)
+            assert (tm.mask & bottle).sum() <= 0.02 * bottle.sum(), (angle, seed)

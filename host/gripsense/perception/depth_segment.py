@@ -15,11 +15,12 @@ crease with the smaller piece below (a block hidden behind the bottle in front o
 knob above its object (a bottle's neck on its shoulder) joins all the same; pieces with a
 smooth border and no valley, if the border is long or lies at the height of both pieces'
 tops near it (a strip of a cup's rim that holes cut from the rest; touching objects meet
-below their tops); a wall hanging just below an edge across a band without depth (a cup's
-outer wall under its lip, seen obliquely); pieces inside another's convex hull (an open
-cup's floor and inner wall inside its rim, a bottle's cap inside its shoulder that a
-shadow breaks). The object nearest the image centre, where the arm pointed the camera, is
-the target.
+below the top of one of them: a cup's rim against the side of a taller bottle); a wall
+hanging just below an edge across a band without depth (a cup's outer wall under its lip,
+seen obliquely); pieces inside another's convex hull grown by such a band (an open cup's
+floor and inner wall inside its rim, a bottle's cap inside its shoulder that a shadow
+breaks, a cup's near rim that its inner wall seen edge-on cuts from the rest). The object
+nearest the image centre, where the arm pointed the camera, is the target.
 
 What depth cannot separate: two objects whose touching faces meet at the same depth and
 slope (two boxes of one height side by side; a cup's far inner wall seen obliquely from
@@ -472,8 +473,10 @@ def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarra
         knob = small_top > big_top
         if attached and (b.bend_tan >= -params.min_crease_tan or knob):
             union.join(i, j)
+        # Both tops: a cup's rim lies at the cup's own top but 3 cm below the side of an upright
+        # bottle against it, and the lower top alone made them one surface.
         elif smooth and (b.outline_share >= params.smooth_share
-                         or min(top_i, top_j) - at <= params.valley_depth_m):
+                         or max(top_i, top_j) - at <= params.valley_depth_m):
             union.join(i, j)
     merged = union.roots()[labels]
     roots = union.roots()
@@ -483,14 +486,21 @@ def _merge(labels: np.ndarray, count: int, depth: np.ndarray, heights: np.ndarra
     merged = union.roots()[labels]
     # Pieces inside another object's outline belong to it: a cup's floor and inner wall inside
     # its rim, a bottle's cap inside its shoulder. The outline is the convex hull, because a
-    # shadow without depth may break the ring (the stereo and projector shadows beside the neck).
+    # shadow without depth may break the ring (the stereo and projector shadows beside the neck),
+    # grown by a band without depth (attach_gap_px): an open cup's near rim, seen obliquely, is
+    # cut from the rest by its inner wall seen edge-on and lies just outside the rest's hull.
     area = np.bincount(merged.ravel(), minlength=count + 1)
     boxes = find_objects(merged)
+    g = params.attach_gap_px
+    H, W = merged.shape
     for k in np.nonzero(area[1:] >= params.min_area_px)[0] + 1:
-        crop = merged[boxes[k - 1]]
+        sy, sx = boxes[k - 1]
+        y0, x0 = max(0, sy.start - g), max(0, sx.start - g)
+        crop = merged[y0:min(H, sy.stop + g), x0:min(W, sx.stop + g)]
         contours, _ = cv2.findContours((crop == k).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         filled = np.zeros(crop.shape, np.uint8)
         cv2.drawContours(filled, [cv2.convexHull(np.concatenate(contours))], -1, 1, thickness=cv2.FILLED)
+        filled = cv2.dilate(filled, np.ones((2 * g + 1, 2 * g + 1), np.uint8))
         inside = np.bincount(crop[filled.astype(bool)], minlength=count + 1)
         for j in np.nonzero(inside[1:] >= params.enclosed_share * np.maximum(area[1:], 1))[0] + 1:
             if j != k and area[j] > 0:
