@@ -264,3 +264,51 @@ def test_a_cup_seen_off_centre_beside_a_bottle_is_one_object_of_its_own(rest, ga
             tm = segment_target(f)
             assert _iou(tm.mask, f.truth.mask) >= 0.95, (angle, seed)
             assert (tm.mask & bottle).sum() <= 0.02 * bottle.sum(), (angle, seed)
+
+
+def _open_cup_frame(near_rim: bool, coaster: bool = False, seed: int = 0):
+    """A hand-made frame of a thin-walled open cup as the held-out suite's ray caster renders it,
+    straight down at 0.45 m with 2 mm depth noise: floor 5 mm up (below min_height_m), the inner
+    wall rising to the rim 9.5 cm up, and, with near_rim False, the walls and rim on the near
+    side (45 degrees either way of +x) without depth, as where they are seen edge-on. A box 14 cm
+    tall stands against the far rim. (frame, floor, around, box, coaster) masks: `around` is the
+    cup and the pixels within 2 of it (growth hands the table's pixels at an edge to the object)."""
+    h, w = 240, 320
+    intr = Intrinsics(w, h, 300.0, 300.0, (w - 1) / 2, (h - 1) / 2)
+    height = np.zeros((h, w))
+    yy, xx = np.mgrid[:h, :w]
+    dx, dy = xx - 170.0, yy - 120.0
+    r = np.hypot(dx, dy)
+    floor, cup = r < 42, r < 60
+    plate = (np.abs(dx) < 90) & (np.abs(dy) < 90) & ~cup if coaster else np.zeros((h, w), bool)
+    height[plate] = 0.005
+    height[floor] = 0.005
+    wall = (r >= 42) & (r < 56)
+    height[wall] = 0.005 + (r[wall] - 42) / 14 * 0.090
+    height[(r >= 56) & cup] = 0.095
+    box = (xx >= 60) & (xx < 110) & (np.abs(dy) < 30)
+    height[box] = 0.14
+    depth = (0.45 - height + np.random.default_rng(seed).normal(0, 0.002, (h, w))).astype(np.float32)
+    if not near_rim:
+        depth[(r >= 42) & cup & (np.abs(np.arctan2(dy, dx)) < np.radians(45))] = 0.0
+    return Frame(np.zeros((h, w, 3), np.uint8), depth, intr), floor, r < 62, box, plate & (r >= 62)
+
+
+def test_a_low_floor_seen_past_a_broken_rim_belongs_to_the_cup():
+    # Before: the floor (5 mm up, not foreground) was taken only inside the outline the cup's
+    # own pixels enclose, and a rim open on the near side encloses nothing: IoU 0.66.
+    f, floor, around, box, _ = _open_cup_frame(near_rim=False)
+    found = depth_instances(f)
+    assert found.count == 2                                   # the cup and the box
+    mask = found.target_mask
+    assert mask[floor].mean() >= 0.98                         # the whole floor, not its noisy half above 3 mm
+    assert not (mask & box).any()
+    assert not (mask & ~around & (f.depth_m > 0)).any()       # nothing of the table around it
+
+
+def test_a_coaster_under_a_cup_is_not_the_cup():
+    # A low surface that runs out of the cup's hull is something the cup stands on, not its floor.
+    f, floor, _, _, coaster = _open_cup_frame(near_rim=True, coaster=True)
+    mask = depth_instances(f).target_mask
+    assert mask[floor].mean() >= 0.98
+    assert not (mask & coaster).any()

@@ -20,7 +20,9 @@ hanging just below an edge across a band without depth (a cup's outer wall under
 seen obliquely); pieces inside another's convex hull grown by such a band (an open cup's
 floor and inner wall inside its rim, a bottle's cap inside its shoulder that a shadow
 breaks, a cup's near rim that its inner wall seen edge-on cuts from the rest). The object
-nearest the image centre, where the arm pointed the camera, is the target.
+nearest the image centre, where the arm pointed the camera, is the target; it also takes
+the low surfaces inside its hull that stand clear of the table but below `min_height_m`
+(a plate's floor; a thin-walled cup's floor, seen past a rim the oblique view breaks).
 
 What depth cannot separate: two objects whose touching faces meet at the same depth and
 slope (two boxes of one height side by side; a cup's far inner wall seen obliquely from
@@ -45,6 +47,7 @@ class DepthSegmentParams:
     min_height_m: float = 0.006       # above the table by more than this is an object
     enclosed_min_height_m: float = 0.003  # inside an object's outline, this little above the table is still
                                       # the object (3 sigma of the noise at 0.45 m): a plate's floor
+    low_smooth_px: int = 5            # ... judged on the median height over this many pixels square (noise / 4)
     min_area_px: int = 150            # smaller objects are noise; smaller pieces of one join a neighbour
     plane_samples: int = 6000         # points used to find the table (the plane is then applied to all)
     seed: int = 0
@@ -542,7 +545,7 @@ def depth_instances(frame: Frame, params: DepthSegmentParams = DepthSegmentParam
     target = int(np.argmin(dist)) if np.isfinite(dist.min()) else 0
     if target:
         labels = _fill_holes(labels, target, ~(np.isfinite(frame.depth_m) & (frame.depth_m > 0)), heights,
-                             params.enclosed_min_height_m)
+                             params.enclosed_min_height_m, params.low_smooth_px, params.enclosed_share)
     return DepthInstances(labels, count, target, heights)
 
 
@@ -572,29 +575,44 @@ def _label_objects(fg: np.ndarray, depth: np.ndarray, heights: np.ndarray, fx: f
 
 
 def _fill_holes(labels: np.ndarray, k: int, no_depth: np.ndarray, heights: np.ndarray | None = None,
-                enclosed_min_height_m: float = 0.003) -> np.ndarray:
+                enclosed_min_height_m: float = 0.003, smooth_px: int = 5, enclosed_share: float = 0.9) -> np.ndarray:
     """Object k with the pixels without depth inside its convex hull (holes, and shadows that
     the stereo and projector cast on its own lower parts), a one-pixel rim of depth-less
-    pixels (where the stereo match failed on its own edge), and the low surfaces its own outline
-    encloses that stand clear of the table (a plate's floor 6 mm up, below `min_height_m`);
-    other objects' pixels stay theirs."""
+    pixels (where the stereo match failed on its own edge), and the low surfaces inside its
+    hull that stand clear of the table (a plate's floor 6 mm up, below `min_height_m`; an open
+    cup's floor). A low surface is a connected patch whose median height over `smooth_px` x
+    `smooth_px` pixels exceeds `enclosed_min_height_m` (2 mm noise: the median's is about
+    0.6 mm, so a floor 6 mm up is taken whole and the table's noise is not), `enclosed_share`
+    of it inside the hull. The hull, not the outline: a cup's thin rim seen obliquely vanishes
+    on the near side (its wall and lip are seen edge-on there: no depth, or flying pixels), so
+    the floor reaches the cup's outer edge there and no ring encloses it. A thin thing the
+    object stands on (a coaster) runs out of the hull and stays out. Other objects' pixels
+    stay theirs."""
     import cv2
 
     sy, sx = find_objects((labels == k).astype(np.int32))[0]
-    y0, y1 = max(0, sy.start - 1), min(labels.shape[0], sy.stop + 1)
-    x0, x1 = max(0, sx.start - 1), min(labels.shape[1], sx.stop + 1)
+    g = 15    # the crop reaches 1 cm (at 0.45 m) beyond the object, to see how far a low patch runs out of its hull
+    y0, y1 = max(0, sy.start - g), min(labels.shape[0], sy.stop + g)
+    x0, x1 = max(0, sx.start - g), min(labels.shape[1], sx.stop + g)
     crop = labels[y0:y1, x0:x1]
     mask = (crop == k).astype(np.uint8)
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     filled = np.zeros_like(mask)
     cv2.drawContours(filled, [cv2.convexHull(np.concatenate(contours))], -1, 1, thickness=cv2.FILLED)
-    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & no_depth[y0:y1, x0:x1]
-    take = (filled.astype(bool) & no_depth[y0:y1, x0:x1]) | grown | (crop == k)
+    none = no_depth[y0:y1, x0:x1]
+    grown = cv2.dilate(filled, np.ones((3, 3), np.uint8)).astype(bool) & none
+    take = (filled.astype(bool) & none) | grown | (crop == k)
     if heights is not None:
-        outline = np.zeros_like(mask)
-        cv2.drawContours(outline, contours, -1, 1, thickness=cv2.FILLED)
-        with np.errstate(invalid="ignore"):
-            take |= outline.astype(bool) & (heights[y0:y1, x0:x1] > enclosed_min_height_m)
+        h = np.nan_to_num(heights[y0:y1, x0:x1], nan=0.0).astype(np.float32)   # no depth: as low as the table
+        h = cv2.medianBlur(h, smooth_px) if smooth_px > 1 else h
+        low = ((crop == 0) & ~none & (h > enclosed_min_height_m)).astype(np.uint8)
+        n, patch = cv2.connectedComponents(low, connectivity=8)
+        if n > 1:
+            size = np.bincount(patch.ravel(), minlength=n)
+            inside = np.bincount(patch[filled.astype(bool)], minlength=n)
+            ok = inside >= enclosed_share * size
+            ok[0] = False
+            take |= ok[patch]
     out = labels.copy()
     out[y0:y1, x0:x1][take & ((crop == 0) | (crop == k))] = k
     return out
