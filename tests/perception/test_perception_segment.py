@@ -312,3 +312,17 @@ def test_a_coaster_under_a_cup_is_not_the_cup():
     mask = depth_instances(f).target_mask
     assert mask[floor].mean() >= 0.98
     assert not (mask & coaster).any()
+
+
+def test_a_shadow_running_to_the_bottom_edge_does_not_cut_the_target(monkeypatch):
+    # Held-out: a tall bottle's stereo shadow beside a cup reached the image's bottom edge, and the
+    # cup, fully in view, was flagged cut (the pick would have moved the camera for nothing).
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    f = SyntheticCamera(Placement(BOX, 0.30, 0.15), overhead_view(0.30, 0.0, 0.45), seed=0).capture()
+    mask = segment_target(f).mask
+    v, u = np.nonzero(mask)
+    band = slice(int(np.median(u)) - 5, int(np.median(u)) + 5)
+    f.depth_m[v.max() + 1:, band] = 0.0                 # no depth from just below the box to the bottom edge
+    f.depth_m[v.min() - 40:v.min(), band] = 0.0          # and a band above it that stops short of the top
+    assert not segment_target(f).cut_by_edge
+    assert not edge_contact(mask, f.depth_m).cut

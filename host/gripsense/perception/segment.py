@@ -36,8 +36,8 @@ class TargetMask:
 @dataclass
 class EdgeContact:
     """Where a mask runs out of view: its pixels on the image border, or on the border of the
-    valid depth where a strip without depth runs in from the image edge (the D435i's left strip,
-    where only one imager sees)."""
+    valid depth where a strip without depth runs in from the image's left edge (the D435i's
+    left strip, where only one imager sees)."""
 
     pixels: np.ndarray        # (N,2) rows of (u, v): mask pixels at the cut
 
@@ -53,17 +53,20 @@ def _run_from_edge(no_depth: np.ndarray) -> np.ndarray:
 
 
 def edge_contact(mask: np.ndarray, depth_m: np.ndarray | None = None) -> EdgeContact:
-    """The mask's pixels within EDGE_MARGIN_PX of where the image, or the valid depth that
-    reaches in from its edge along the row or column, ends. A shadow without depth beside the
-    object is no edge: it does not run in from the image border along the object's row."""
+    """The mask's pixels within EDGE_MARGIN_PX of where the image ends, or of where the valid
+    depth that reaches in from its left edge along the row ends. A shadow without depth beside
+    the object is no edge: it does not run in from the left border along the object's row. Only
+    the left: the D435i's depth is referenced to its left imager, so its band without depth lies
+    at the left edge; elsewhere a run without depth from the border is a shadow or a surface seen
+    edge-on that happens to reach it (a tall bottle's stereo shadow running to the bottom edge)."""
     mask = np.asarray(mask, dtype=bool)
     h, w = mask.shape
     no_depth = np.zeros(mask.shape, bool) if depth_m is None else ~(np.isfinite(depth_m) & (depth_m > 0))
     cut = np.zeros_like(mask)
     # (view of the image turned so that the edge is on the left, how to turn the result back)
-    for view, back in ((lambda a: a, lambda a: a), (lambda a: a[:, ::-1], lambda a: a[:, ::-1]),
-                       (lambda a: a.T, lambda a: a.T), (lambda a: a.T[:, ::-1], lambda a: a[:, ::-1].T)):
-        run = _run_from_edge(view(no_depth))
+    for k, (view, back) in enumerate(((lambda a: a, lambda a: a), (lambda a: a[:, ::-1], lambda a: a[:, ::-1]),
+                                      (lambda a: a.T, lambda a: a.T), (lambda a: a.T[:, ::-1], lambda a: a[:, ::-1].T))):
+        run = _run_from_edge(view(no_depth)) if k == 0 else np.zeros(view(mask).shape[0], dtype=int)
         cols = np.arange(view(mask).shape[1])[None, :]
         cut |= back(view(mask) & (cols < run[:, None] + EDGE_MARGIN_PX))
     v, u = np.nonzero(cut)
