@@ -223,3 +223,106 @@ def test_random_touching_pairs_seen_from_the_pick_pose(monkeypatch):
         f = SyntheticCamera(target, view, seed=i, others=[other]).capture()
         ious.append(_iou(segment(f), f.truth.mask))
     assert min(ious) >= 0.9, np.round(ious, 3)
+
+
+# --- The held-out suite's failing cup (issue 11): a cup off the image centre beside a bottle ---
+# The camera looks down at the pick area's centre, as from the pick's initial pose, and the cup
+# stands 9 cm from it, so the cup is seen obliquely: its near rim is cut from the rest by the
+# inner wall seen edge-on (no depth), its floor is seen past a rim that is missing on the near
+# side, and a bottle stands against its far side.
+
+PICK_AREA_CENTRE = (0.275, 0.0)     # data/cell.example.toml [pick_area]: x 0.22-0.33, y -0.09..0.09 m
+
+
+def _cup_off_centre(rest, gap_m, angle_deg, seed, sensor="rms1mm"):
+    """(frame, bottle's mask): the cup 9 cm from the view's centre at `angle_deg`, the bottle
+    (`rest` "upright" or "lying" with its base towards the cup) beyond it, `gap_m` from its rim."""
+    from gripsense.camera.sensor import SENSOR_CONDITIONS
+
+    cx, cy = PICK_AREA_CENTRE
+    a = np.radians(angle_deg)
+    u = np.array([np.cos(a), np.sin(a)])                      # out of the image centre, through the cup
+    cup_xy = np.array([cx, cy]) + 0.09 * u
+    reach = CUP.radius_m + CUP_LIP_WIDTH_M + gap_m
+    reach += BOTTLE.height_m / 2 if rest == "lying" else BOTTLE.radius_m
+    bottle = Placement(BOTTLE, *(cup_xy + reach * u), yaw_rad=float(a), rest=rest)
+    cam = SyntheticCamera(Placement(CUP, *cup_xy), overhead_view(cx, cy, PICK_HEIGHT_M), seed=seed,
+                          others=[bottle], sensor=SENSOR_CONDITIONS[sensor])
+    frame, ids = cam.capture_instances()
+    return frame, ids == 1
+
+
+@pytest.mark.parametrize("rest, gap_m", [("lying", 0.0), ("upright", 0.003)])
+def test_a_cup_seen_off_centre_beside_a_bottle_is_one_object_of_its_own(rest, gap_m, monkeypatch):
+    # Before: the near rim became an object of its own and, nearest the image centre, the target
+    # (IoU 0.02-0.03); or the cup's rim, at the top of the cup but far below the upright bottle's
+    # top near their border (or above the lying one's), was judged one surface with it (0.57-0.60).
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    for angle in (220, 290):
+        for seed in range(4):
+            f, bottle = _cup_off_centre(rest, gap_m, angle, seed)
+            tm = segment_target(f)
+            assert _iou(tm.mask, f.truth.mask) >= 0.95, (angle, seed)
+            assert (tm.mask & bottle).sum() <= 0.02 * bottle.sum(), (angle, seed)
+
+
+def _open_cup_frame(near_rim: bool, coaster: bool = False, seed: int = 0):
+    """A hand-made frame of a thin-walled open cup as the held-out suite's ray caster renders it,
+    straight down at 0.45 m with 2 mm depth noise: floor 5 mm up (below min_height_m), the inner
+    wall rising to the rim 9.5 cm up, and, with near_rim False, the walls and rim on the near
+    side (45 degrees either way of +x) without depth, as where they are seen edge-on. A box 14 cm
+    tall stands against the far rim. (frame, floor, around, box, coaster) masks: `around` is the
+    cup and the pixels within 2 of it (growth hands the table's pixels at an edge to the object)."""
+    h, w = 240, 320
+    intr = Intrinsics(w, h, 300.0, 300.0, (w - 1) / 2, (h - 1) / 2)
+    height = np.zeros((h, w))
+    yy, xx = np.mgrid[:h, :w]
+    dx, dy = xx - 170.0, yy - 120.0
+    r = np.hypot(dx, dy)
+    floor, cup = r < 42, r < 60
+    plate = (np.abs(dx) < 90) & (np.abs(dy) < 90) & ~cup if coaster else np.zeros((h, w), bool)
+    height[plate] = 0.005
+    height[floor] = 0.005
+    wall = (r >= 42) & (r < 56)
+    height[wall] = 0.005 + (r[wall] - 42) / 14 * 0.090
+    height[(r >= 56) & cup] = 0.095
+    box = (xx >= 60) & (xx < 110) & (np.abs(dy) < 30)
+    height[box] = 0.14
+    depth = (0.45 - height + np.random.default_rng(seed).normal(0, 0.002, (h, w))).astype(np.float32)
+    if not near_rim:
+        depth[(r >= 42) & cup & (np.abs(np.arctan2(dy, dx)) < np.radians(45))] = 0.0
+    return Frame(np.zeros((h, w, 3), np.uint8), depth, intr), floor, r < 62, box, plate & (r >= 62)
+
+
+def test_a_low_floor_seen_past_a_broken_rim_belongs_to_the_cup():
+    # Before: the floor (5 mm up, not foreground) was taken only inside the outline the cup's
+    # own pixels enclose, and a rim open on the near side encloses nothing: IoU 0.66.
+    f, floor, around, box, _ = _open_cup_frame(near_rim=False)
+    found = depth_instances(f)
+    assert found.count == 2                                   # the cup and the box
+    mask = found.target_mask
+    assert mask[floor].mean() >= 0.98                         # the whole floor, not its noisy half above 3 mm
+    assert not (mask & box).any()
+    assert not (mask & ~around & (f.depth_m > 0)).any()       # nothing of the table around it
+
+
+def test_a_coaster_under_a_cup_is_not_the_cup():
+    # A low surface that runs out of the cup's hull is something the cup stands on, not its floor.
+    f, floor, _, _, coaster = _open_cup_frame(near_rim=True, coaster=True)
+    mask = depth_instances(f).target_mask
+    assert mask[floor].mean() >= 0.98
+    assert not (mask & coaster).any()
+
+
+def test_a_shadow_running_to_the_bottom_edge_does_not_cut_the_target(monkeypatch):
+    # Held-out: a tall bottle's stereo shadow beside a cup reached the image's bottom edge, and the
+    # cup, fully in view, was flagged cut (the pick would have moved the camera for nothing).
+    monkeypatch.delenv("GRIPSENSE_DETECTOR", raising=False)
+    f = SyntheticCamera(Placement(BOX, 0.30, 0.15), overhead_view(0.30, 0.0, 0.45), seed=0).capture()
+    mask = segment_target(f).mask
+    v, u = np.nonzero(mask)
+    band = slice(int(np.median(u)) - 5, int(np.median(u)) + 5)
+    f.depth_m[v.max() + 1:, band] = 0.0                 # no depth from just below the box to the bottom edge
+    f.depth_m[v.min() - 40:v.min(), band] = 0.0          # and a band above it that stops short of the top
+    assert not segment_target(f).cut_by_edge
+    assert not edge_contact(mask, f.depth_m).cut
