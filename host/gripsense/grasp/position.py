@@ -43,6 +43,12 @@ TILT_MIN_SHARE = 0.6             # a top leans only when its plane holds most of
 TILT_MIN_EXTENT_M = 0.025        # ... and spans this much both ways: a pen's or a ball's cap does not
 _MIN_BAND_POINTS = 16
 PAD_HALF_WIDTH_M = 0.015         # pads 30 mm wide (emulator.physics)
+OUTLINE_M = 0.0015               # a top's outline: its points this close to the hull's boundary
+ROUND_TOLERANCE_M = 0.0015       # outline points this close to the fitted circle are on it (1-2 sigma
+                                 # of the noise across a rim seen from above)
+ROUND_MIN_SHARE = 0.7            # of the outline on the circle, and ...
+ROUND_MIN_ARC_RAD = math.radians(200)   # ... the arc it covers, for a top to count as round
+ROUND_MIN_RADIUS_M = 0.005
 
 
 @dataclass
@@ -105,7 +111,13 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
     else:
         band = local[local[:, 2] <= first_surface + TOP_BAND_M]
     along_pads = 0.5 * (low[0] + high[0])
-    if len(band) >= _MIN_BAND_POINTS:
+    round_centre = _round_centre(band[:, :2]) if len(band) >= _MIN_BAND_POINTS else None
+    if round_centre is not None:
+        # A round top (a cup's rim, a bottle's cap, a ball's cap): the centre of the circle its
+        # outline lies on, which a missing arc (the stereo shadow, the near rim edge-on) does not move.
+        along_pads = float(round_centre[0])
+        low[1] = high[1] = float(round_centre[1])
+    elif len(band) >= _MIN_BAND_POINTS:
         low[:2] = np.percentile(band[:, :2], _LOW, axis=0)
         high[:2] = np.percentile(band[:, :2], _HIGH, axis=0)
         # Along the pads' width the grasp goes under the top's centroid (a body gripped beside its
@@ -121,6 +133,44 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
     depth = min(GRASP_DEPTH_M, 0.5 * max(high[2] - first_surface, top_height))
     centre_local = np.array([along_pads, 0.5 * (low[1] + high[1]), first_surface + depth])
     return axes @ centre_local
+
+
+def _round_centre(xy: np.ndarray) -> np.ndarray | None:
+    """The centre of the circle the outline of a round top lies on, or None when the top is not round.
+
+    The outline is the band's points within OUTLINE_M of its convex hull's boundary; a circle is
+    fitted to them (Kasa's linear least squares), once more without the points more than
+    ROUND_TOLERANCE_M off it (a chord the hull draws across a missing arc), and accepted when at
+    least ROUND_MIN_SHARE of the outline lies within tolerance and covers ROUND_MIN_ARC_RAD of it.
+    A rectangle's outline runs along straight sides and is not accepted.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull = ConvexHull(xy)
+    except QhullError:
+        return None
+    inside = -(xy @ hull.equations[:, :2].T + hull.equations[:, 2]).max(axis=1)   # distance to the nearest edge
+    outline = xy[inside <= OUTLINE_M]
+    if len(outline) < _MIN_BAND_POINTS:
+        return None
+    use = np.ones(len(outline), dtype=bool)
+    for _ in range(2):
+        A = np.c_[2 * outline[use], np.ones(use.sum())]
+        b = (outline[use] ** 2).sum(axis=1)
+        (cx, cy, c), *_ = np.linalg.lstsq(A, b, rcond=None)
+        r = float(np.sqrt(max(c + cx * cx + cy * cy, 0.0)))
+        resid = np.abs(np.hypot(outline[:, 0] - cx, outline[:, 1] - cy) - r)
+        use = resid <= ROUND_TOLERANCE_M
+        if use.sum() < _MIN_BAND_POINTS:
+            return None
+    if use.mean() < ROUND_MIN_SHARE or r < ROUND_MIN_RADIUS_M:
+        return None
+    angles = np.sort(np.arctan2(outline[use, 1] - cy, outline[use, 0] - cx))
+    gaps = np.diff(np.r_[angles, angles[0] + 2 * np.pi])
+    if 2 * np.pi - gaps.max() < ROUND_MIN_ARC_RAD:
+        return None
+    return np.array([cx, cy])
 
 
 def align_to_top(q_wxyz: np.ndarray, top: TopFace | None) -> tuple[np.ndarray, bool]:

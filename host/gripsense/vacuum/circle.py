@@ -98,7 +98,7 @@ class SupportGrid:
         if len(rows) == 0:
             return extents_centre(hull), 0.0
         centres = self.origin + (np.stack([cols, rows], axis=1) + 0.5) * self.cell_m
-        slack = -(centres @ hull.equations[:, :2].T + hull.equations[:, 2]).min(axis=1)
+        slack = -(centres @ hull.equations[:, :2].T + hull.equations[:, 2]).max(axis=1)   # to the nearest edge
         r = np.minimum(self.radius_m[rows, cols], np.maximum(slack, 0.0))
         k = int(np.argmax(r))
         if prefer is not None:
