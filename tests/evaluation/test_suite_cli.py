@@ -81,3 +81,10 @@ def test_an_edge_cut_target_is_captured_again_and_then_judged_whole():
     result = judge_scene(scene, EvalConfig(grasp_model="pca"))
     assert result.captures >= 2                    # the product slid the camera over the target
     assert result.found and result.vacuum_right and result.pick_right
+
+
+def test_a_scene_is_the_same_whichever_families_are_asked_for():
+    alone = {s.scene_id: s for s in build_suite(0, 2, (1.0,), families=["touching"])}
+    mixed = {s.scene_id: s for s in build_suite(0, 2, (1.0,), families=["paper", "touching"])}
+    for scene_id, s in alone.items():
+        assert np.array_equal(s.T_base_camera, mixed[scene_id].T_base_camera) and s.seed == mixed[scene_id].seed

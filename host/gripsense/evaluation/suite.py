@@ -21,6 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import lru_cache
 
+import zlib
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -391,11 +393,14 @@ def build_suite(seed: int = 0, placements: int = 3, noise_mm=(1.0, 2.0), familie
                 layouts.append(("edge_cut", p, t, (), {"edge": edge}))
 
     scenes = []
-    for i, (family, p, target, others, detail) in enumerate(layouts):
-        cam = perturbed_camera(np.random.default_rng([seed, 4, i]))
+    for family, p, target, others, detail in layouts:
+        tag = f"{family}/{target.spec.name}" + (f"+{detail['neighbour']}@{detail['gap_m'] * 1000:.0f}mm" if others else "")
+        # Camera and sensor seeds come from the scene's name, not its place in the list, so a
+        # scene is the same whichever families or objects are asked for.
+        key = zlib.crc32(f"{tag}/p{p}".encode())
+        cam = perturbed_camera(np.random.default_rng([seed, 4, key]))
         for noise in noise_mm:
-            tag = f"{family}/{target.spec.name}" + (f"+{detail['neighbour']}@{detail['gap_m'] * 1000:.0f}mm" if others else "")
             scenes.append(Scene(f"{tag}/p{p}/n{noise:g}", family, p, target, others, cam, float(noise),
-                                int(np.random.default_rng([seed, 5, i, int(round(noise * 1000))]).integers(2**31)),
+                                int(np.random.default_rng([seed, 5, key, int(round(noise * 1000))]).integers(2**31)),
                                 detail))
     return scenes
