@@ -30,6 +30,7 @@ class JawGeometry:
                                   # the grasp position error plus the pads' silicone)
     pad_height_m: float = 0.044   # pad 44 mm tall, 30 mm wide (emulator.physics)
     pad_width_m: float = 0.030
+    pad_setback_m: float = 0.002  # the finger's face behind the pad's: the pad's thickness (world.gripper)
     palm_above_tcp_m: float = 0.150   # the palm's underside above the TCP (the pads' centre): the cell's
                                       # 175 mm TCP offset less ~25 mm of servo and mount (assumption, as
                                       # world.scene.PALM_Z_M builds the fingers); what is above the pads

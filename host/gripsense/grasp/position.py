@@ -10,6 +10,10 @@ camera above a tall block sees only its top face. Under a narrow top (a bottle's
 shoulder cone) the TCP goes deeper, until the pads' upper edge is below where the width across
 the closing axis stops growing (`body_depth`): pads on a cone slide up it when the arm lifts.
 It goes no deeper than the palm allows (`JawGeometry.max_depth_m`) nor below the object's middle.
+Over a top wider than the body below it (a paper cup's rim and rolled lip over its tapered wall)
+it goes up instead, until the fingers above the pads clear it (`finger_clear_depth`): the finger
+face stands the pad's thickness behind the pad's, so a rim more than that wider than what the pads
+meet stops the finger on the rim while the pads, and their sensors, are still off the wall.
 
 The top is the band of points within TOP_BAND_M of the first surface along the approach: the top
 face, a ball's cap, a cup's rim. For a box leaning on an edge it is instead the whole leaning face
@@ -62,6 +66,13 @@ NECK_MAX_RATIO = 0.6             # ... at most this share of the body's half-wid
                                  # inverted paper cup's 0.75, a lying cylinder's 0.9)
 BODY_WIDTH_TOLERANCE = 0.05      # the body starts where the half-width is within 5 % (at least 1.5 mm)
 BODY_MIN_TOLERANCE_M = 0.0015    # of its full one: 2-3 sigma of a percentile extent on a noisy cloud
+FINGER_MARGIN_M = 0.0005         # the finger clears the top by the pad's setback less this (the profile's
+                                 # percentile noise; a box's straight sides differ by well under it)
+RIM_OVER_M = 0.003               # under a rim, the pads' upper edge this far above the first surface: a
+                                 # rim is gripped on its lip, which must stay on the pads under the
+                                 # bench's height error (hand-eye 1-3 mm); a lip 1 mm above the pads
+                                 # rests on a finger, which carries the grip unsensed (measured on the
+                                 # MuJoCo world: 5.5 N on a 4 N cup)
 SHOULDER_MARGIN_M = 0.010        # the pads' upper edge this far below where the profile finds the body:
                                  # the tolerance leaves the cone's last ~4 mm uncounted (1.5 mm of a
                                  # 17 mm radius step over a 4 cm shoulder), the profile's 2 mm step, and
@@ -120,9 +131,10 @@ def grasp_position(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | N
 
 
 def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopFace | None = None,
-                          jaw: JawGeometry = JawGeometry()) -> tuple[np.ndarray, bool]:
-    """(TCP position (m, base frame), below_shoulder): the grasp position for orientation q, and
-    whether the shoulder rule (`body_depth`) moved it down past a narrow top."""
+                          jaw: JawGeometry = JawGeometry()) -> tuple[np.ndarray, tuple[str, ...]]:
+    """(TCP position (m, base frame), adjustments): the grasp position for orientation q, and the
+    rules that moved it: "below_shoulder" (`body_depth`, down past a narrow top), "under_rim"
+    (`finger_clear_depth`, up so that the fingers clear a top wider than the body)."""
     cloud = np.asarray(points_base, dtype=float)
     axes = to_rotation(q_wxyz).as_matrix()          # columns: TCP x, y, z in the base frame
     local = cloud @ axes                            # coordinates along TCP x, y, z
@@ -159,16 +171,47 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
     # annotation rule has it; a short object's pads stop where they did).
     half_depth = 0.5 * max(high[2] - first_surface, top_height)
     depth = min(GRASP_DEPTH_M, half_depth)
-    below_shoulder = False
+    adjustments = []
     deepest = min(half_depth, jaw.max_depth_m)
+    centre_xy = (along_pads, 0.5 * (low[1] + high[1]))
     if deepest > depth:
-        body = body_depth(local, first_surface, (along_pads, 0.5 * (low[1] + high[1])), deepest)
+        body = body_depth(local, first_surface, centre_xy, deepest)
         if body is not None:
             wanted = min(body + 0.5 * jaw.pad_height_m + SHOULDER_MARGIN_M, deepest)
             if wanted > depth + 0.001:
-                depth, below_shoulder = wanted, True
-    centre_local = np.array([along_pads, 0.5 * (low[1] + high[1]), first_surface + depth])
-    return axes @ centre_local, below_shoulder
+                depth = wanted
+                adjustments.append("below_shoulder")
+    clear = finger_clear_depth(local, first_surface, centre_xy, depth, jaw)
+    if clear < depth - 0.001:
+        depth = clear
+        adjustments.append("under_rim")
+    centre_local = np.array([along_pads, centre_xy[1], first_surface + depth])
+    return axes @ centre_local, tuple(adjustments)
+
+
+def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float], depth: float,
+                       jaw: JawGeometry) -> float:
+    """The TCP depth (m below the first surface, at most `depth`) at which the fingers above the
+    pads clear the object's top: `depth` itself unless the top (the points within TOP_BAND_M of
+    the first surface) is wider across the closing axis than what the pads meet below it, by more
+    than the pads' setback (`JawGeometry.pad_setback_m` less FINGER_MARGIN_M); then half the pad's
+    height less RIM_OVER_M, the pads' upper edge just above the first surface, so they meet the
+    rim and nothing is above them. Half-widths about the grasp's centre within the pads' strip, as in `body_depth`. Two
+    zones rather than a search along the depth: the top band's own noise would otherwise count
+    as body just under it."""
+    half_pad = 0.5 * jaw.pad_height_m
+    if depth <= half_pad - RIM_OVER_M:
+        return depth
+    below = local[:, 2] - first_surface
+    strip = np.abs(local[:, 0] - centre_xy[0]) <= PAD_HALF_WIDTH_M
+    use = strip if strip.sum() >= 4 * _MIN_BAND_POINTS else np.ones(len(local), dtype=bool)
+    below, off_centre = below[use], np.abs(local[use, 1] - centre_xy[1])
+    top = below <= TOP_BAND_M
+    under = (below > TOP_BAND_M) & (below <= depth + half_pad)
+    if top.sum() < _MIN_BAND_POINTS or under.sum() < _MIN_BAND_POINTS:
+        return depth            # the cloud cannot say (a box's unseen sides): as before
+    flare = np.percentile(off_centre[top], _HIGH) - np.percentile(off_centre[under], _HIGH)
+    return half_pad - RIM_OVER_M if flare > jaw.pad_setback_m - FINGER_MARGIN_M else depth
 
 
 def body_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float], deepest: float) -> float | None:

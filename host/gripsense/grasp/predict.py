@@ -38,7 +38,9 @@ class GraspPrediction:
     adjustments: tuple[str, ...] = ()       # "narrowest": the predicted axis was too wide for the jaws and the
                                             # narrowest direction replaced it; "tilt": turned onto a leaning top;
                                             # "below_shoulder": the pads moved down past a narrow top
-                                            # (a bottle's neck and shoulder) to its body
+                                            # (a bottle's neck and shoulder) to its body; "under_rim": the
+                                            # pads moved up to a top wider than the body (a cup's rim) so
+                                            # the fingers above them clear it
 
     def to_dict(self) -> dict:
         return {"quaternion": [float(v) for v in self.quaternion_wxyz],
@@ -169,7 +171,6 @@ def finish_grasp(cloud: np.ndarray, q_wxyz: np.ndarray, source: str, jaw: JawGeo
     if turned:
         adjustments.append("tilt")
     axes = to_rotation(q).as_matrix()
-    position, below_shoulder = grasp_position_detail(cloud, q, top, jaw)
-    if below_shoulder:
-        adjustments.append("below_shoulder")
+    position, moved = grasp_position_detail(cloud, q, top, jaw)
+    adjustments.extend(moved)
     return GraspPrediction(q, position, source, width_across(cloud, axes[:, 1], axes[:, 2]), tuple(adjustments))

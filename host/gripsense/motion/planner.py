@@ -29,6 +29,12 @@ MAX_JOINT_STEP_RAD = np.radians(20.0)
 JOINT_CHECK_STEP_RAD = np.radians(2.0)
 # Straight segments are checked at least this often in orientation change.
 ROTATION_CHECK_STEP_RAD = np.radians(3.0)
+# After the release the jaws back off until their tips clear the placed object's top by this much
+# before the joint move home, which sweeps the tool sideways: an 85 mm retreat from a grasp 90 mm
+# below a bottle's cap left the fingers around its neck, and the move home knocked it over
+# (measured on the MuJoCo world). The tips stand half a pad plus 3 mm below the TCP (world.gripper).
+RETREAT_TOP_CLEARANCE_M = 0.02
+FINGER_TIP_BELOW_TCP_M = 0.025
 
 
 class PlanError(UnsafeMotionError):
@@ -124,7 +130,8 @@ def _check_joint_move(name: str, q_from: np.ndarray, q_to: np.ndarray, tcp: Pose
 
 
 def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
-              object_base_z_m: float = 0.0, start_joints_rad=None, use_symmetry: bool = True) -> PickPlan:
+              object_base_z_m: float = 0.0, start_joints_rad=None, use_symmetry: bool = True,
+              object_top_z_m: float | None = None) -> PickPlan:
     """Plan a pick of an object grasped at `grasp` (TCP pose of `tool`, base frame) and its placing.
 
     With `use_symmetry`, a grasp that cannot be planned is retried turned about its approach
@@ -137,7 +144,8 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
     for turn in turns:
         variant = grasp if turn == 0.0 else Pose(grasp.position_m, grasp.rotation * Rotation.from_euler("z", turn, degrees=True))
         try:
-            plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad)
+            plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad,
+                                   object_top_z_m)
         except PlanError as exc:
             first_error = first_error or exc
             if exc.pose == "grasp" and ("pick area" in str(exc) or "not downwards" in str(exc)):
@@ -151,7 +159,8 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
 
 
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
-                    object_base_z_m: float = 0.0, start_joints_rad=None) -> PickPlan:
+                    object_base_z_m: float = 0.0, start_joints_rad=None,
+                    object_top_z_m: float | None = None) -> PickPlan:
     """Plan a pick of an object grasped exactly at `grasp` (TCP pose of `tool`, base frame).
 
     `grasp`: for the parallel jaw the TCP between the fingertips at the grasp; for the vacuum
@@ -159,7 +168,9 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     approach. `place_position_m` (default: [place] of the cell) is where the object's base
     goes; `object_base_z_m` is the height of the object's base now (the table: 0), so the
     object is set down at the same height above its base. The tool keeps the grasp
-    orientation from the waypoint to the retreat. Raises PlanError naming the failing pose.
+    orientation from the waypoint to the retreat. `object_top_z_m` (the object's top as seen,
+    base frame): the jaws' retreat is long enough for their tips to clear it by
+    RETREAT_TOP_CLEARANCE_M. Raises PlanError naming the failing pose.
     """
     tool_cfg = cell.tool(tool)
     tcp = tool_cfg.tcp_pose()
@@ -186,7 +197,16 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     lift = grasp.translated([0.0, 0.0, m.lift_height_m])
     carry_z = max(m.transfer_height_m, lift.position_m[2], place_pose.position_m[2] + m.lift_height_m)
     transfer = Pose(np.array([place_pose.position_m[0], place_pose.position_m[1], carry_z]), grasp.rotation)
-    retreat = place_pose.translated(-place_pose.axis(2) * m.retreat_offset_m)
+    retreat_m = m.retreat_offset_m
+    if tool == "parallel" and object_top_z_m is not None:
+        # the top above the TCP at the place, reached along the approach's vertical component
+        top_above_tcp = object_top_z_m - grasp.position_m[2]
+        rise = top_above_tcp + FINGER_TIP_BELOW_TCP_M + RETREAT_TOP_CLEARANCE_M
+        retreat_m = max(retreat_m, rise / max(-approach[2], 0.2))
+        if retreat_m > m.retreat_offset_m:
+            notes.append(f"retreat {retreat_m * 1000:.0f} mm (not {m.retreat_offset_m * 1000:.0f}): the fingers "
+                         f"clear the object's top by {RETREAT_TOP_CLEARANCE_M * 1000:.0f} mm before the move home")
+    retreat = place_pose.translated(-place_pose.axis(2) * retreat_m)
     if tool == "vacuum":
         # Descend past the estimated surface by at most max_extra_depth_m, never below the table clearance.
         depth = min(cell.vacuum.max_extra_depth_m,

@@ -18,6 +18,17 @@ from gripsense.slip.analyze import Trace
 from gripsense.slip.record import phase_name
 
 EVENT_NAMES = {int(k): k.name.lower() for k in g.EventKind}
+# The board declares contact when one sensor reaches the contact threshold (the paper's rule), so
+# a jaw that meets an off-centre object first (a ball rolled aside, a cup pushed) can end the
+# closing while the other jaw is still millimetres off; the hold then grips air on that side
+# (measured on the MuJoCo world: a ball 3 mm off centre, the pads 0.3 mm clear of it after the
+# first step). After the settle the host checks that each jaw's sensors carry at least the
+# contact threshold and otherwise opens and closes again, the object now pushed between them.
+MAX_REGRIPS = 2
+# A grip that slips and is caught again (the paper's Fig. 11) dips below the contact threshold for
+# single 5 ms samples while the pads slide; an object that left the jaws reads nothing for good.
+LOST_S = 0.25
+LEFT_JAW, RIGHT_JAW = slice(0, 4), slice(4, 8)      # FSR channels 0-3 on the left jaw, 4-7 on the right
 
 
 class GripperSession:
@@ -34,6 +45,8 @@ class GripperSession:
         link.config_set("telemetry_rate_hz", telemetry_hz)
         self.slip_threshold = link.config_get("slip_threshold_micro") / 1e6
         self.correlation_window = link.config_get("correlation_window")
+        self.contact_threshold_n = link.config_get("contact_threshold_mn") / 1000.0
+        self.regrips = 0                  # re-grips of this pick (MAX_REGRIPS)
 
     def close(self) -> None:
         self._unsubscribe()
@@ -66,8 +79,30 @@ class GripperSession:
         """The ablation: the board holds its first grip and never compensates."""
         self.link.config_set("max_compensations", 0)
 
-    def close_until_contact(self, timeout_s: float = 4.0, settle_s: float = 0.3) -> bool:
-        """Stage 1: close until the board reports contact, then let the grip settle. False: no contact."""
+    def close_until_contact(self, timeout_s: float = 4.0, settle_s: float = 0.3,
+                            max_regrips: int = MAX_REGRIPS) -> bool:
+        """Stage 1: close until the board reports contact, then let the grip settle; open and
+        close again (at most `max_regrips` times) while a jaw carries less than the contact
+        threshold (`MAX_REGRIPS`). False: no contact. True after the last try even with a jaw
+        unloaded: the carry check (`lost_while_carrying`) then judges the grip."""
+        for attempt in range(max_regrips + 1):
+            if not self._close_once(timeout_s, settle_s):
+                return False
+            if attempt == max_regrips or self.both_jaws_loaded():
+                return True
+            self.regrips += 1
+            self.release()
+        return True
+
+    def both_jaws_loaded(self) -> bool:
+        """Does each jaw's summed force in the latest telemetry reach the contact threshold?"""
+        with self._lock:
+            if not self.samples:
+                return False
+            forces = self.samples[-1][1].forces_n
+        return min(sum(forces[LEFT_JAW]), sum(forces[RIGHT_JAW])) >= self.contact_threshold_n
+
+    def _close_once(self, timeout_s: float, settle_s: float) -> bool:
         seen = len(self.events)
         self.link.grip_close()
         t_end = self.clock.now() + timeout_s
@@ -91,11 +126,14 @@ class GripperSession:
         while self.clock.now() < t_end and self.state() != "open":
             self.clock.wait(0.02)
 
-    def lost_while_carrying(self, contact_threshold_n: float) -> bool:
-        """Between the lift and the release, did the summed force drop below the contact threshold?
+    def lost_while_carrying(self, contact_threshold_n: float, until_sample: int | None = None) -> bool:
+        """Between the lift and the release, did the summed force stay below the contact threshold
+        for LOST_S, or was it below it when the carry ended?
 
         The bench has no truth about where the object is; the sensors say whether anything is
-        still between the jaws.
+        still between the jaws. `until_sample` (a `sample_count()` taken when the place descent
+        began) ends the carry there: an object that slid a few mm in the jaws meets the table
+        before the release height, and the pads then chatter on it while it stands supported.
         """
         with self._lock:
             lifted = [e["t_s"] for e in self.events if e["kind"] == "lifted"]
@@ -104,7 +142,26 @@ class GripperSession:
                 return False
             t0 = lifted[0] + 0.2      # the lift's own transient
             t1 = released[-1] if released else float("inf")
-            return any(sum(s.forces_n) < contact_threshold_n for t, s in self.samples if t0 <= t < t1)
+            samples = self.samples if until_sample is None else self.samples[:until_sample]
+            carry = [(t, sum(s.forces_n) < contact_threshold_n) for t, s in samples if t0 <= t < t1]
+        if not carry:
+            return False
+        if carry[-1][1]:
+            return True                   # nothing between the jaws when the carry ended
+        since = None                      # otherwise: nothing there for LOST_S on end
+        for t, low in carry:
+            if not low:
+                since = None
+            elif since is None:
+                since = t
+            elif t - since >= LOST_S:
+                return True
+        return False
+
+    def sample_count(self) -> int:
+        """How many telemetry samples have arrived (a mark for `lost_while_carrying`)."""
+        with self._lock:
+            return len(self.samples)
 
     def seal_seen(self, since: int) -> bool:
         return "vacuum_sealed" in self.kinds(since)

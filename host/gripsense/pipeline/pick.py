@@ -200,7 +200,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
     from gripsense.pipeline.gripper import GripperSession
     with timed(result.timings_s, "plan"):
         try:
-            plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m)
+            top_z = float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None
+            plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m, object_top_z_m=top_z)
         except PlanError as exc:
             result.failure_reason = str(exc)
             progress(str(exc))
@@ -220,10 +221,11 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
     if miss:
         progress(f"simulation: the planned grasp will miss ({miss})")
     holding = {"on": False}
-    marks = {"seal": 0, "place": None}
+    marks = {"seal": 0, "place": None, "descent": None}
 
     def grasp() -> bool:
         ok = session.close_until_contact()
+        result.regrips = session.regrips
         holding["on"] = ok
         progress("grasp: contact, holding" if ok else "grasp: closed without contact")
         return ok
@@ -236,6 +238,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
     def before(step) -> None:
         if step.name == "lift" and p.tool == "parallel" and holding["on"]:
             session.notify_lift()
+        if step.name == "place":
+            marks["descent"] = session.sample_count()
         if step.motion == "until_seal":
             marks["seal"] = len(session.events)
             holding["on"] = True
@@ -270,7 +274,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress) -> No
     placed = report.outcome == "placed"
     carried = result.events[marks["seal"]:marks["place"]] if marks["place"] is not None else []
     reasons = _failure(report.outcome, result, p.tool, rig.outcome(), carried)
-    if p.tool == "parallel" and placed and session.lost_while_carrying(cell.thresholds.contact_threshold_n):
+    if p.tool == "parallel" and placed and session.lost_while_carrying(cell.thresholds.contact_threshold_n,
+                                                                     until_sample=marks["descent"]):
         reasons.append(REASON_LEFT_JAWS)
     result.success = placed and not reasons
     if reasons:

@@ -26,6 +26,9 @@ class PickResult:
     # Every capture before the decision: {"t_s", "camera_position_m", "mask_px", "cut_by_edge"};
     # more than one when the target was cut by the image edge and the camera moved over it.
     captures: list[dict] = field(default_factory=list)
+    # Times the jaws opened and closed again because a jaw carried less than the contact
+    # threshold after the contact (`pipeline.gripper.MAX_REGRIPS`).
+    regrips: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

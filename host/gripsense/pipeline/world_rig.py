@@ -333,7 +333,10 @@ class WorldRig:
                          "tipped": bool(v.tipped), "left_behind": bool(v.left_behind)},
                "place_error_m": round(place_error, 5), "final_tilt_deg": round(math.degrees(final.tilt_rad), 2)}
         failure = []
-        if v.pushed:
+        # Jaws closing on an object off their centre push it between them (the linkage couples
+        # them): that is how a parallel gripper centres what it grips, not a failure once the
+        # object is lifted, carried and placed. A push counts when nothing was lifted after it.
+        if v.pushed and not v.lifted:
             failure.append(f"the world: pushed, its centre moved {v.pushed_m * 1000:.0f} mm before it was lifted")
         if v.left_behind:
             failure.append("the world: left behind, the tool touched it and rose without lifting it")
