@@ -1,7 +1,9 @@
 """The bench errors the MuJoCo pick applies beyond the camera's: the arm's TCP offset and
-repeatability (world_rig.WorldArm) and the FSR gains (World(errors=...)), hidden from the host."""
+repeatability (world_rig.WorldArm) and the FSR gains (World(errors=...)), hidden from the host.
+The table height, the servo's offset and backlash and the link latency: test_bench_errors_world.py."""
 
 from contextlib import ExitStack
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -84,7 +86,9 @@ def _force_from_counts(c):
 
 
 def test_fsr_counts_scale_by_the_drawn_gains_against_the_ideal_profile():
-    e = draw("realistic", 4)
+    # the drawn FSR gains alone: the draw's table height would stand the bottle up to 2 mm off
+    # the ideal one under pads at a fixed height (the squeeze then differs by ~1e-8 N)
+    e = replace(draw("realistic", 4), table_height_error_m=0.0)
     w_real, c_real, f_real = _squeeze(e)
     w_ideal, c_ideal, f_ideal = _squeeze(draw("ideal", 4))
     assert [ch.gain for ch in w_real.sensors.channels] == pytest.approx(fsr_gains(e))

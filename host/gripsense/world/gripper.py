@@ -87,13 +87,31 @@ def angle_for_travel_rad(travel_m: float) -> float:
 
 @dataclass
 class ServoDrive:
-    """The MG995 as a voltage-saturated DC motor behind a proportional position loop; output: jaw force."""
+    """The MG995 as a voltage-saturated DC motor behind a proportional position loop; output: jaw force.
+
+    The bench's servo errors (`bench_errors`, both 0 on the ideal bench): `offset_rad`, the
+    angle this unit really drives to for a pulse less the firmware's nominal map
+    (`bench_errors.servo_target_rad`); `backlash_rad`, the play between the servo's output (the
+    horn, whose angle its position loop controls) and the jaw linkage. The horn stands within
+    half the play of the jaw angle the linkage has (`play_rad` = horn - jaw); it drives (and
+    brakes) the jaws only from the end of the play it pushes from, until the rotor turns back;
+    while it crosses the play (a reversal) it drives nothing, turning at the speed the loop's
+    voltage gives it unloaded (a massless horn: the rotor's inertia stays reflected at the jaws,
+    `JAW_ARMATURE_KG`; an assumption, the crossing takes a few ms). So a jaw approached
+    from the open side rests half the play short of the servo's angle, from the closed side half
+    the play past it, a backlash apart (`bench_errors.Backlash`, the same rule, settled). The
+    first pulse finds the horn centred in its play.
+    """
 
     frame_phase_s: float = 0.0       # time of the next 20 ms servo frame (seeded by the world)
     target_rad: float | None = None  # None: no pulse yet, the servo is limp
     pending_pulse_us: int | None = None
     t_s: float = 0.0
     torque_nm: float = 0.0
+    offset_rad: float = 0.0          # the bench's pulse-to-angle offset of this unit
+    backlash_rad: float = 0.0        # the bench's play between horn and linkage
+    play_rad: float = 0.0            # horn angle less jaw angle, within +-backlash/2
+    horn_rad: float | None = None    # the horn's angle at the last step (None before it moved)
 
     def command(self, pulse_us: int | None) -> None:
         """The pulse width the board outputs now; the servo takes it at its next frame."""
@@ -106,15 +124,49 @@ class ServoDrive:
             self.frame_phase_s += actuator.SERVO_FRAME_S
             if self.pending_pulse_us is not None:
                 self.target_rad = actuator.pulse_to_angle_rad(self.pending_pulse_us)
+                if self.offset_rad:
+                    self.target_rad += self.offset_rad
         if self.target_rad is None:
             self.torque_nm = 0.0
             return 0.0
         theta = angle_for_travel_rad(travel_m)
         rate = actuator.travel_rate_m_per_rad(theta)            # dx/dtheta of one jaw, >= L/2
         omega = travel_speed_m_s / rate
+        if self.backlash_rad > 0.0:
+            return self._through_play(theta, omega, rate, dt_s)
         voltage = max(-1.0, min(1.0, (self.target_rad - theta) / actuator.PROPORTIONAL_BAND_RAD))
         self.torque_nm = actuator.STALL_TORQUE_NM * (voltage - omega / actuator.NO_LOAD_SPEED_RAD_S)
         return self.torque_nm * actuator.EFFICIENCY / (2.0 * rate)
+
+    def _through_play(self, theta: float, omega: float, rate: float, dt_s: float) -> float:
+        """The drive with play: torque reaches the jaws only through the end of the play the horn pushes from.
+
+        Engaged at one end, the horn drives and brakes the jaws with the rotor (whose inertia is
+        the jaws' armature here) until the rotor turns back: torque against the engaged side with
+        the jaws at rest or already moving back. Then it crosses the play unloaded and engages the
+        other end."""
+        half = 0.5 * self.backlash_rad
+        horn = theta + self.play_rad
+        voltage = max(-1.0, min(1.0, (self.target_rad - horn) / actuator.PROPORTIONAL_BAND_RAD))
+        torque = actuator.STALL_TORQUE_NM * (voltage - omega / actuator.NO_LOAD_SPEED_RAD_S)
+        edge = 1e-9
+        if self.play_rad >= half - edge and (torque >= 0.0 or omega > 0.0):
+            side = 1.0                                # pushing the jaws closed, or braking their closing
+        elif self.play_rad <= -half + edge and (torque <= 0.0 or omega < 0.0):
+            side = -1.0
+        else:
+            side = 0.0
+        if side:
+            self.play_rad = side * half
+            self.torque_nm = torque
+            self.horn_rad = theta + self.play_rad
+            return torque * actuator.EFFICIENCY / (2.0 * rate)
+        # crossing the play, unloaded: the horn turns at the speed its voltage gives, the jaws coast
+        horn_speed = voltage * actuator.NO_LOAD_SPEED_RAD_S
+        self.play_rad = min(half, max(-half, self.play_rad + (horn_speed - omega) * dt_s))
+        self.horn_rad = theta + self.play_rad
+        self.torque_nm = 0.0
+        return 0.0
 
 
 _SENSOR_UV = [[(float(SENSOR_U[i]), float(SENSOR_V[i])) for i in range(4 * j, 4 * j + 4)] for j in (0, 1)]

@@ -1,6 +1,7 @@
 """The MuJoCo scene, generated in code (mujoco.MjSpec): table, objects, and a gripper carriage moved in 3-D through a mocap weld (or carried by the Lite 6's flange).
 
-Frames: the base frame is the table's, z up, the table top at z = 0. The carriage's frame is the
+Frames: the base frame is the table's, z up, the table top at z = 0 as the cell file says (on a
+bench with a table-height error, `build_spec(table_z_m=...)`, the real top stands that much off it). The carriage's frame is the
 tool's TCP frame as the cell file defines it: z the approach axis (down when the tool points
 down), the jaws close along y, the pads' width along x. Its origin is the centre between the
 pads (parallel tool) or the centre of the cup's rim (vacuum tool). A mocap body carries the
@@ -60,10 +61,13 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def _add_object(spec: mujoco.MjSpec, obj: SceneObject) -> None:
+def _add_object(spec: mujoco.MjSpec, obj: SceneObject, table_z_m: float = 0.0) -> None:
     pl = obj.placement
     T = pl.T_base_object
-    body = spec.worldbody.add_body(name=obj.name, pos=T[:3, 3].tolist(), quat=_quat_from_matrix(T[:3, :3]).tolist())
+    pos = T[:3, 3].tolist()
+    if table_z_m:
+        pos[2] += table_z_m                 # it rests on the real table, not where the cell file says
+    body = spec.worldbody.add_body(name=obj.name, pos=pos, quat=_quat_from_matrix(T[:3, :3]).tolist())
     body.add_freejoint(name=f"{obj.name}_free")
     parts = bodies.geom_parts(pl.spec)
     masses = bodies.part_masses(pl.spec, parts)
@@ -156,8 +160,14 @@ def _add_vacuum(carriage) -> dict[str, list[str]]:
     return {"pads": [], "fingers": [], "palm": ["holder"], "cup": ["cup"]}
 
 
-def build_spec(objects: list[SceneObject], tool: str, tcp_pos, tcp_R, arm_tcp=None) -> tuple[mujoco.MjSpec, dict]:
+def build_spec(objects: list[SceneObject], tool: str, tcp_pos, tcp_R, arm_tcp=None,
+               table_z_m: float = 0.0) -> tuple[mujoco.MjSpec, dict]:
     """The MjSpec of the scene, and the names of the gripper geoms by role.
+
+    `table_z_m`: the real table top's height in the base frame (the bench's table-height error,
+    `bench_errors.true_table_z_m`); the table plane and every object's placement are raised by it,
+    so the camera (which ray-casts these geoms) and the physics see one table. The arm's base
+    and the carriage stay where the cell file puts them.
 
     `arm_tcp` (an `arm.pose.Pose`, the tool's TCP in the flange frame, from the cell file): the
     Lite 6 stands at the origin (`world.arm.add_arm`) and the carriage is fixed to its flange at
@@ -171,10 +181,13 @@ def build_spec(objects: list[SceneObject], tool: str, tcp_pos, tcp_R, arm_tcp=No
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = IMPRATIO
-    spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[TABLE_HALF_M, TABLE_HALF_M, 0.01],
-                            rgba=[0.8, 0.75, 0.65, 1.0], contype=0, conaffinity=0, group=0)
+    table = spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE,
+                                    size=[TABLE_HALF_M, TABLE_HALF_M, 0.01],
+                                    rgba=[0.8, 0.75, 0.65, 1.0], contype=0, conaffinity=0, group=0)
+    if table_z_m:
+        table.pos = [0.0, 0.0, float(table_z_m)]
     for obj in objects:
-        _add_object(spec, obj)
+        _add_object(spec, obj, table_z_m)
     arm_names, arm_table = [], []
     if arm_tcp is None:
         q = _quat_from_matrix(tcp_R).tolist()

@@ -157,7 +157,10 @@ class World:
                  seed: int = 0, ideal_sensors: bool = False, arm: bool = False, cell=None, joints_rad=None,
                  errors=None):
         """`errors` (a `bench_errors.BenchErrors`, optional): the FSR gains are the trial's
-        `fsr_gains(errors)` instead of the sensor chain's own draw (one gain per part, not two).
+        `fsr_gains(errors)` instead of the sensor chain's own draw (one gain per part, not two);
+        the table top and every object on it stand at `true_table_z_m(errors)` (`table_z_m`: the
+        host, the target's placement and the arm's base keep z = 0 as the table); the servo
+        drives to `servo_target_rad` (its offset) through its play (`gripper.ServoDrive`).
         `arm=True`: the Lite 6 carries the tool on its flange at the TCP offset of `cell`'s
         [tools.<tool>] (default: the packaged example cell) instead of the mocap carriage; it starts
         at `joints_rad`, or where IK puts the TCP at (tcp_pos, tcp_R), which must then be inside
@@ -180,8 +183,13 @@ class World:
             else:
                 q0 = np.asarray(joints_rad, float)
                 planner.check(world_arm.JointTrajectory(np.atleast_2d(q0), planner.dt_s))
+        # the bench's table: where it really is (the cell file, and so the host, says z = 0)
+        self.table_z_m = 0.0
+        if errors is not None:
+            from gripsense.world.bench_errors import true_table_z_m
+            self.table_z_m = float(true_table_z_m(errors))
         self.spec, self.names = scene.build_spec(self.objects, tool, tcp_pos, tcp_R,
-                                                 arm_tcp=planner.tcp if arm else None)
+                                                 arm_tcp=planner.tcp if arm else None, table_z_m=self.table_z_m)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         if arm:
@@ -224,6 +232,10 @@ class World:
             self.cup = vacuum.VacuumCup(m, mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cup_rim"))
         rng = np.random.default_rng(seed)
         self.servo = gripper.ServoDrive(frame_phase_s=float(rng.uniform(0.0, 0.020)))
+        if errors is not None:
+            # this unit's pulse-to-angle offset and the play between its horn and the linkage
+            self.servo.offset_rad = float(errors.servo_offset_rad)
+            self.servo.backlash_rad = float(errors.servo_backlash_rad)
         chain_seed = int(rng.integers(2 ** 31))     # drawn either way: the chain's noise seed depends on the trial seed only
         if errors is None:
             self.sensors = SensorChain(seed=chain_seed, ideal=ideal_sensors)
