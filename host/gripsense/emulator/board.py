@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import json
 import threading
+from collections import deque
+from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -77,6 +80,12 @@ class EmulatedBoard:
         self._rx_overflow = False
         self._tx_seq = 0
         self.trace: list[SampleResult] | None = None   # set to [] to record every sample
+        # The link's latency (`set_link_latency`; 0: frames handled and sent at once, as before)
+        self.latency_samples = 0
+        self._inbox: deque[tuple[int, bytes]] = deque()     # (due sample, raw frame) host -> board
+        self._held: deque[tuple[int, bytes]] = deque()      # (release sample, frame) board -> host
+        self._immediate = 0
+        self.on_wait: Callable[[float], None] | None = None
         self.core = self._boot(g.ResetCause.POWER_ON)
 
     # -- life cycle ------------------------------------------------------------------------------
@@ -128,14 +137,21 @@ class EmulatedBoard:
     # -- host -> board ---------------------------------------------------------------------------
 
     def receive(self, data: bytes) -> None:
-        """Bytes from the host's transmit line; complete frames are handled at once."""
+        """Bytes from the host's transmit line; complete frames are handled at once (with a link
+        latency: `latency_samples` later, the board stepping until the reply is back, see
+        `set_link_latency`)."""
         with self.lock:
+            delayed = False
             for byte in bytes(data):
                 if byte == 0:
                     if self._rx_overflow:
                         self.counters.oversize += 1
                     elif self._rx:
-                        self._frame(bytes(self._rx))
+                        if self.latency_samples and not self._immediate:
+                            self._inbox.append((self.t + self.latency_samples, bytes(self._rx)))
+                            delayed = True
+                        else:
+                            self._frame(bytes(self._rx))
                     self._rx.clear()
                     self._rx_overflow = False
                 elif not self._rx_overflow:
@@ -143,6 +159,54 @@ class EmulatedBoard:
                     if len(self._rx) > g.MAX_ENCODED:
                         self._rx_overflow = True
                         self._rx.clear()
+            if delayed:
+                # the host waits for the reply: the frame travels, is handled, the reply travels back
+                n = 2 * self.latency_samples
+                self.step(n)
+                if self.on_wait is not None:
+                    self.on_wait(n * DT_S)
+
+    def set_link_latency(self, samples: int, on_wait: Callable[[float], None] | None = None) -> None:
+        """Delay the link by `samples` ms each way, in board time (a simple model of USB frames, UART
+        and a non-real-time host: `world.bench_errors.latency_steps`).
+
+        A frame from the host is handled at the start of the sample `samples` after it arrived, and
+        every frame the board sends (replies, events, telemetry) reaches the host `samples` after it
+        was queued. A request's writer is the host waiting for its reply, so `receive` steps the board
+        through the round trip (2 x samples) before it returns and calls `on_wait(seconds)`, for the
+        host's clock to count the wait. Frames sent inside `immediate()` skip the link (the simulated
+        clock's own barrier heartbeats, which the bench's asynchronous heartbeat thread would send)."""
+        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+            raise InputError(f"link latency {samples!r} samples: give a non-negative whole number of ms")
+        with self.lock:
+            self.latency_samples = samples
+            self.on_wait = on_wait
+            if samples == 0:
+                self._release(flush=True)
+                while self._inbox:
+                    self._frame(self._inbox.popleft()[1])
+
+    @contextmanager
+    def immediate(self):
+        """Frames written in this block are handled at once, their replies sent at once (after what
+        the link already delivered): a simulation barrier, no part of the modelled link."""
+        with self.lock:
+            self._immediate += 1
+        try:
+            yield
+        finally:
+            with self.lock:
+                self._immediate -= 1
+
+    def _release(self, flush: bool = False) -> None:
+        """Move the frames whose link delay has passed to the host's side (all with `flush`)."""
+        held = self._held
+        if not held:
+            return
+        t = self.t
+        while held and (flush or held[0][0] <= t):
+            self._out += held.popleft()[1]
+            self.data_ready.notify_all()
 
     def _frame(self, raw: bytes) -> None:
         c = self.counters
@@ -222,6 +286,9 @@ class EmulatedBoard:
         if len(self._out) + len(frame) > OUTPUT_LIMIT_BYTES and not reply:
             self.counters.dropped += 1
             return
+        if self.latency_samples and not self._immediate:
+            self._held.append((self.t + self.latency_samples, frame))     # on the wire until then
+            return
         self._out += frame
         self.data_ready.notify_all()
 
@@ -261,6 +328,9 @@ class EmulatedBoard:
         """Advance `samples` ms: physics with the current servo pulse, sensors, one firmware sample."""
         with self.lock:
             for _ in range(samples):
+                if self._inbox:             # frames whose link delay has passed: start of this sample
+                    while self._inbox and self._inbox[0][0] <= self.t:
+                        self._frame(self._inbox.popleft()[1])
                 forces = self.world.step(self._pulse, DT_S)
                 adc = self.sensors.sample(forces, self.world.vacuum_pa, DT_S)
                 result = self.core.step(adc)
@@ -273,6 +343,8 @@ class EmulatedBoard:
                     self._unsolicited("telemetry", tm)
                 if self.trace is not None:
                     self.trace.append(result)
+                if self._held:
+                    self._release()
 
     def advance(self, seconds: float) -> None:
         """Advance simulated time by `seconds` (rounded to whole samples)."""

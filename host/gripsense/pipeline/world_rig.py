@@ -54,8 +54,9 @@ PLACE_TOLERANCE_M = 0.03
 # Standing as it started: the same tilt rule the world's judge uses for "tipped".
 UPRIGHT_TOLERANCE_RAD = math.radians(15.0)
 # Which of the trial's bench errors this rig puts into the world (named as in BenchErrors), for the report.
-APPLIED_ERRORS = ("hand_eye", "intrinsics", "depth_scale", "arm_repeatability", "tcp_offset", "fsr_gain")
-NOT_APPLIED_ERRORS = ("table_height", "servo_backlash", "servo_offset", "link_latency")
+APPLIED_ERRORS = ("hand_eye", "intrinsics", "depth_scale", "arm_repeatability", "tcp_offset", "fsr_gain",
+                  "table_height", "servo_backlash", "servo_offset", "link_latency")
+NOT_APPLIED_ERRORS = ()
 # Drawn moves are logged for plots every this many setpoints (the world itself runs every 1 ms).
 LOG_EVERY = 20
 
@@ -218,6 +219,26 @@ class WorldArm(SimulatedLite6):
             self._joints = world.arm.q_cmd.copy()
 
 
+class WorldClock(SimClock):
+    """`SimClock` for a board behind a latent link (`EmulatedBoard.set_link_latency`).
+
+    A request's round trip runs the board on by twice the latency inside the request, and the
+    rig puts the host's (the arm's) clock forward by as much (`board_ran`). The heartbeat after
+    each chunk is the simulation's barrier (every frame the link has delivered so far has been
+    dispatched once it is answered): it skips the link's delay (`EmulatedBoard.immediate`), as the
+    bench's heartbeats come from their own thread and cost the pick no time."""
+
+    def board_ran(self, seconds: float) -> None:
+        self._board_t += seconds
+
+    def sync(self) -> None:
+        board = getattr(getattr(self.board, "port", None), "board", None)
+        if board is None or not board.latency_samples:
+            return super().sync()
+        with board.immediate():
+            super().sync()
+
+
 class WorldRig:
     """The simulated pick on one MuJoCo world: its arm, its camera, the Python board attached to it."""
 
@@ -242,8 +263,8 @@ class WorldRig:
         self._build_world("parallel")       # the camera needs a world before the tool is chosen
         stack.enter_context(self.arm)
         self.board, self.link = open_sim_board("emulator", scenario, stack)
+        self.clock = WorldClock(self.arm, self.board, self.link)
         self._attach()
-        self.clock = SimClock(self.arm, self.board, self.link)
         self.arm.sync = self.clock.sync
         self._camera = None
         self._at_release = None
@@ -262,7 +283,18 @@ class WorldRig:
 
     def _attach(self) -> None:
         from gripsense.world.board_loop import attach
-        attach(self.board.port.board, self.world)
+        board = self.board.port.board
+        attach(board, self.world)
+        # the link's latency: the host's frames reach the board late, the board's reach the host late
+        from gripsense.world.bench_errors import latency_steps
+        n = latency_steps(self._errors)
+        if n or board.latency_samples:
+            board.set_link_latency(n, on_wait=self._waited if n else None)
+
+    def _waited(self, seconds: float) -> None:
+        """The host waited `seconds` for a reply while the board (and the world) ran on: its clock too."""
+        self.arm.sleep(seconds)
+        self.clock.board_ran(seconds)
 
     def camera(self, T_base_camera):
         from gripsense.world.camera import WorldCamera
