@@ -22,13 +22,15 @@ def test_the_box_is_sealed_carried_and_placed_by_the_cup_with_the_vertical_rigs_
     assert "vacuum_sealed" in [e["kind"] for e in out["events"]]
     o = out["outcome"]
     assert o["physics"] == "mujoco" and o["world"]["ok"] and o["lifted"] and not o["dropped"] and not o["crushed"]
-    # where MuJoCo left the box: on the table (its base at z = 0) at the place position, upright
-    assert abs(o["object_z_m"]) < 0.002 and o["place_error_m"] < 0.01 and o["final_tilt_deg"] < 2.0
+    # where MuJoCo left the box: on the real table (its base at the drawn table height) at the place position, upright
+    table_z = o["bench_errors"]["table_height_error_m"]
+    assert abs(o["object_z_m"] - table_z) < 0.002 and o["place_error_m"] < 0.01 and o["final_tilt_deg"] < 2.0
     assert o["slide_m"] < 0.002                   # the cup held it where it sealed
     assert o["bench_errors"]["profile"] == "realistic"
     applied = set(o["bench_errors"]["applied"])
     assert {"hand_eye", "arm_repeatability", "tcp_offset", "fsr_gain"} <= applied
-    assert "table_height" in o["bench_errors"]["not_applied"] and not applied & set(o["bench_errors"]["not_applied"])
+    assert {"table_height", "servo_backlash", "servo_offset", "link_latency"} <= applied
+    assert o["bench_errors"]["not_applied"] == []
     code_v, vertical = _pick(capsys, "--object", "box", "--seed", "2")
     assert code_v == 0 and "physics" not in vertical["outcome"]
     assert set(out) == set(vertical)              # the report's keys are the vertical rig's

@@ -104,7 +104,9 @@ def test_the_board_holds_the_cup_under_its_crush_force(seed):
 # A ball pick that fails with the object leaving the jaws on the realistic profile. Seed 2 was
 # this trial until the arm's bench errors (TCP offset, repeatability) were applied: they move the
 # grasp by about a millimetre, and seed 2's ball is now carried (6, 8, 9, 11 of 0-11 fail so).
-BALL_DROPOUT_SEED = 6
+# With the table height, the servo's offset and backlash and the link latency applied too, 2, 7,
+# 9, 10 and 11 of 0-11 fail so (6 is carried): 9, which failed both times.
+BALL_DROPOUT_SEED = 9
 
 
 def test_the_balls_fsr_dropout_on_the_arm_is_the_ball_left_on_the_table_not_a_lost_contact():
