@@ -21,12 +21,18 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   kinematics) becomes `bench_errors.arm_pose_reached(goal, errors, rng)` (the TCP offset in the
   tool frame plus a fresh repeatability draw per move) and the world's trajectory goes there,
   while the arm reports the commanded pose and joints to the host, as the real controller does;
-- the FSR gains of the world's sensor chain are the trial's `fsr_gains(errors)`.
+- the FSR gains of the world's sensor chain are the trial's `fsr_gains(errors)`;
+- the table stands at `true_table_z_m(errors)` (the table plane and the object on it; the host
+  believes z = 0), and the servo drives to `servo_target_rad` through its backlash
+  (`World(errors=...)`, `gripper.ServoDrive`);
+- the board's link has the trial's latency (`EmulatedBoard.set_link_latency(latency_steps)`):
+  the host's frames are handled, the board's frames reach the host, that many ms late; a
+  request's round trip runs the board on and puts the host's clock forward by as much
+  (`WorldClock`).
 
-What this rig does not yet apply of the bench errors: the table height, servo backlash and
-offset, link latency (`outcome.bench_errors.applied` / `not_applied` list them). The camera
-renders from the believed flange pose times the hand-eye error, not from where the arm's errors
-really put the flange. The AVR image (simavr) is not wired to this world.
+Every drawn error is applied (`outcome.bench_errors.applied`; `not_applied` is empty). The
+camera renders from the believed flange pose times the hand-eye error, not from where the arm's
+errors really put the flange. The AVR image (simavr) is not wired to this world.
 """
 
 from __future__ import annotations
