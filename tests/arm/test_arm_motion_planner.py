@@ -62,6 +62,30 @@ def test_parallel_plan_has_the_papers_sequence_and_geometry():
     assert plan.checked_poses > 50
 
 
+def test_the_jaws_retreat_past_a_tall_objects_top_before_the_move_home():
+    # A bottle gripped 111 mm above its base with its cap at 210 mm: the cell's 80 mm retreat leaves
+    # the finger tips (25 mm below the TCP) around its neck, and the joint move home sweeps them
+    # sideways through it. The retreat grows until the tips clear the top by 20 mm.
+    from gripsense.motion.planner import FINGER_TIP_BELOW_TCP_M, RETREAT_TOP_CLEARANCE_M
+    grasp = Pose.from_rpy_deg([0.28, 0.05, 0.111], [180, 0, 20])
+    plain = plan_pick(grasp, "parallel", CELL)
+    tall = plan_pick(grasp, "parallel", CELL, object_top_z_m=0.21)
+    place, retreat = tall.step("place").pose.position_m, tall.step("retreat").pose.position_m
+    tips = retreat[2] - FINGER_TIP_BELOW_TCP_M
+    top_at_place = 0.21 - 0.111 + place[2]               # the object stands at the place as it was gripped
+    assert tips == pytest.approx(top_at_place + RETREAT_TOP_CLEARANCE_M, abs=1e-9)
+    assert retreat[2] - place[2] > CELL.motion.retreat_offset_m
+    assert plain.step("retreat").pose.position_m[2] - place[2] == pytest.approx(CELL.motion.retreat_offset_m)
+    assert any("retreat" in n for n in tall.notes)
+    # a low object keeps the cell's retreat; the vacuum cup lifts off the top and keeps it too
+    low = plan_pick(grasp, "parallel", CELL, object_top_z_m=0.12)
+    assert low.step("retreat").pose.position_m[2] - low.step("place").pose.position_m[2] == \
+        pytest.approx(CELL.motion.retreat_offset_m)
+    cup = plan_pick(Pose.from_rpy_deg([0.28, 0.05, 0.21], [180, 0, 20]), "vacuum", CELL, object_top_z_m=0.21)
+    assert cup.step("retreat").pose.position_m[2] - cup.step("place").pose.position_m[2] == \
+        pytest.approx(CELL.motion.retreat_offset_m)
+
+
 def test_tilted_grasp_pregrasp_lies_on_the_approach_axis():
     grasp = Pose.from_rpy_deg([0.27, -0.05, 0.05], [165, 10, 0])
     plan = plan_pick(grasp, "parallel", CELL)

@@ -1,5 +1,6 @@
 """The grasp height under a narrow top (issue 12): the pads go past a bottle's neck and shoulder to
-its body, within the fingers' reach, and objects without a neck keep the height they had.
+its body, within the fingers' reach, and objects without a neck keep the height they had; under a
+rim wider than the body (a paper cup's lip) the pads go up to meet it.
 
 Clouds come as the pick gets them: the product's synthetic camera, then `perceive` (segmenter,
 cloud filter) and the shipped grasp model."""
@@ -51,14 +52,30 @@ def test_the_bottle_is_gripped_on_its_body_below_the_shoulder(seed, tilt):
     assert old.position_m[2] == pytest.approx(top - GRASP_DEPTH_M, abs=0.003) and "below_shoulder" not in old.adjustments
 
 
-@pytest.mark.parametrize("name,seed,tilt", [(n, 1, t) for n in ("box", "ball", "paper_cup", "wooden_block")
+@pytest.mark.parametrize("name,seed,tilt", [(n, 1, t) for n in ("box", "ball", "wooden_block")
                                             for t in (0.0, 0.2)])
 def test_objects_without_a_neck_keep_their_grasp_height(name, seed, tilt):
     cloud = _cloud(name, seed, tilt).cloud
     g = predict_grasp(cloud)
-    assert "below_shoulder" not in g.adjustments
+    assert "below_shoulder" not in g.adjustments and "under_rim" not in g.adjustments
     assert g.position_m[2] == pytest.approx(BEFORE_M[(name, tilt)], abs=0.003)
     assert g.position_m[2] == pytest.approx(predict_grasp(cloud, jaw=OLD_RULE_JAW).position_m[2], abs=0.003)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("tilt", [0.0, 0.2])
+def test_the_cups_rim_is_on_the_pads_not_on_the_fingers(seed, tilt):
+    # The paper cup flares 13 mm in radius over its 95 mm and ends in a 2.5 mm rolled lip; pads
+    # under the rim (the old rule: TCP at 60 mm, pads' top at 82 mm) leave the lip to the finger
+    # above them, 2 mm behind the pad's face, which stops on it before the pads touch the wall.
+    cloud = _cloud("paper_cup", seed, tilt).cloud
+    g = predict_grasp(cloud)
+    rim = get_object("paper_cup").height_m
+    assert "under_rim" in g.adjustments and "below_shoulder" not in g.adjustments
+    pads_top = g.position_m[2] + PAD_HALF_M
+    assert rim <= pads_top <= rim + 0.006        # the whole lip (2.5 mm) on the pads, the top no more than 6 mm over
+    assert g.position_m[2] > BEFORE_M[("paper_cup", tilt)] + 0.008
+    assert g.position_m[2] - PAD_HALF_M > 0.0
 
 
 @pytest.mark.parametrize("tilt", [0.0, 0.2])

@@ -109,8 +109,11 @@ def test_the_board_holds_the_cup_under_its_crush_force(seed):
 BALL_DROPOUT_SEED = 9
 
 
-def test_the_balls_fsr_dropout_on_the_arm_is_the_ball_left_on_the_table_not_a_lost_contact():
+def test_the_balls_fsr_dropout_on_the_arm_is_the_ball_left_on_the_table_not_a_lost_contact(monkeypatch):
+    # Without the host's re-grip (pipeline.gripper.MAX_REGRIPS = 0), as the pick was when found.
+    from gripsense.pipeline import gripper as pick_gripper
     from gripsense.pipeline.pick import REASON_LEFT_JAWS, PickOptions, run_pick
+    monkeypatch.setattr(pick_gripper, "MAX_REGRIPS", 0)
     rec = []
 
     def on_rig(rig):
@@ -152,3 +155,15 @@ def test_the_balls_fsr_dropout_on_the_arm_is_the_ball_left_on_the_table_not_a_lo
     assert tcp[zero].max() - tcp[zero].min() > 0.015
     # and was carried once the board's slip compensation closed on it
     assert z.max() > z[0] + 0.05 and fsr[lifted_from:lifted_from + 500].min() > 1.0
+
+
+def test_the_host_grips_again_when_one_jaw_is_unloaded_after_contact():
+    # The same trial with the re-grip: after the settle one jaw's sensors read under the contact
+    # threshold, the host opens and closes again on the ball the first pad pushed between the
+    # jaws, and the ball is carried and placed (the world's verdict, not the board's).
+    from gripsense.pipeline.pick import PickOptions, run_pick
+    r = run_pick(PickOptions(sim=True, object="ball", seed=BALL_DROPOUT_SEED, quiet=True, physics="mujoco"))
+    assert r.regrips >= 1
+    assert r.success, r.failure_reason
+    assert not r.outcome["dropped"] and r.outcome["lifted"] and r.outcome["place_error_m"] < 0.03
+    assert [e["kind"] for e in r.events].count("contact") == r.regrips + 1

@@ -80,11 +80,12 @@ class GripperSession:
         self.link.config_set("max_compensations", 0)
 
     def close_until_contact(self, timeout_s: float = 4.0, settle_s: float = 0.3,
-                            max_regrips: int = MAX_REGRIPS) -> bool:
+                            max_regrips: int | None = None) -> bool:
         """Stage 1: close until the board reports contact, then let the grip settle; open and
         close again (at most `max_regrips` times) while a jaw carries less than the contact
         threshold (`MAX_REGRIPS`). False: no contact. True after the last try even with a jaw
         unloaded: the carry check (`lost_while_carrying`) then judges the grip."""
+        max_regrips = MAX_REGRIPS if max_regrips is None else max_regrips
         for attempt in range(max_regrips + 1):
             if not self._close_once(timeout_s, settle_s):
                 return False
@@ -127,8 +128,7 @@ class GripperSession:
             self.clock.wait(0.02)
 
     def lost_while_carrying(self, contact_threshold_n: float, until_sample: int | None = None) -> bool:
-        """Between the lift and the release, did the summed force stay below the contact threshold
-        for LOST_S, or was it below it when the carry ended?
+        """Between the lift and the release, did the object leave the jaws (`left_the_jaws`)?
 
         The bench has no truth about where the object is; the sensors say whether anything is
         still between the jaws. `until_sample` (a `sample_count()` taken when the place descent
@@ -138,25 +138,10 @@ class GripperSession:
         with self._lock:
             lifted = [e["t_s"] for e in self.events if e["kind"] == "lifted"]
             released = [e["t_s"] for e in self.events if e["kind"] == "released"]
-            if not lifted:
-                return False
-            t0 = lifted[0] + 0.2      # the lift's own transient
-            t1 = released[-1] if released else float("inf")
-            samples = self.samples if until_sample is None else self.samples[:until_sample]
-            carry = [(t, sum(s.forces_n) < contact_threshold_n) for t, s in samples if t0 <= t < t1]
-        if not carry:
+            samples = list(self.samples if until_sample is None else self.samples[:until_sample])
+        if not lifted:
             return False
-        if carry[-1][1]:
-            return True                   # nothing between the jaws when the carry ended
-        since = None                      # otherwise: nothing there for LOST_S on end
-        for t, low in carry:
-            if not low:
-                since = None
-            elif since is None:
-                since = t
-            elif t - since >= LOST_S:
-                return True
-        return False
+        return left_the_jaws(samples, lifted[0], released[-1] if released else float("inf"), contact_threshold_n)
 
     def sample_count(self) -> int:
         """How many telemetry samples have arrived (a mark for `lost_while_carrying`)."""
@@ -185,3 +170,23 @@ class GripperSession:
     def pressures(self) -> list[tuple[float, float]]:
         with self._lock:
             return [(t, s.vacuum_pressure_pa) for t, s in self.samples]
+
+
+def left_the_jaws(samples: list[tuple[float, TelemetrySample]], lifted_t: float, released_t: float,
+                  contact_threshold_n: float) -> bool:
+    """Did the summed force, from 0.2 s after the lift (its own transient) to the release, stay
+    under the contact threshold for LOST_S, or was it under it when the carry ended?"""
+    carry = [(t, sum(s.forces_n) < contact_threshold_n) for t, s in samples if lifted_t + 0.2 <= t < released_t]
+    if not carry:
+        return False
+    if carry[-1][1]:
+        return True                       # nothing between the jaws when the carry ended
+    since = None
+    for t, low in carry:
+        if not low:
+            since = None
+        elif since is None:
+            since = t
+        elif t - since >= LOST_S:
+            return True
+    return False
