@@ -32,7 +32,9 @@ def _common(p) -> None:
 def _pick_args(p) -> None:
     p.add_argument("--sim", action="store_true",
                    help="simulated Lite 6, synthetic camera and firmware emulator; no hardware, no config needed")
-    p.add_argument("--object", default="bottle", help="simulation: ball, bottle, paper_cup, box or wooden_block")
+    p.add_argument("--object", default="bottle",
+                   help="simulation: ball, bottle, paper_cup, box or wooden_block; family or family:GROUP "
+                        "(a family object drawn from --seed, with --physics mujoco: see experiment --help)")
     p.add_argument("--seed", type=int, default=0, help="simulation: the scene (pose, mass, friction, noise)")
     p.add_argument("--run-dir", help="folder for report.json, traces, plots and log (default runs/pick-...)")
     p.add_argument("--no-run-dir", action="store_true", help="write no run folder")
@@ -47,7 +49,7 @@ def _pick(args) -> int:
     run_dir = None
     if not args.no_run_dir:
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        name = f"pick-{stamp}-{args.object}-s{args.seed}" if args.sim else f"pick-{stamp}"
+        name = f"pick-{stamp}-{args.object.replace(':', '-')}-s{args.seed}" if args.sim else f"pick-{stamp}"
         run_dir = args.run_dir or str(Path("runs") / name)
     opts = PickOptions(sim=args.sim, object=args.object, seed=args.seed, firmware=args.firmware, cell=args.cell,
                        run_dir=run_dir, compensation=not args.no_compensation, detector=args.detector,
@@ -66,7 +68,12 @@ def _pick(args) -> int:
 
 def _experiment_args(p) -> None:
     p.add_argument("--trials-per-object", type=int, default=20, help="picks per object (paper: 20)")
-    p.add_argument("--objects", nargs="+", help="objects to run (default: all five)")
+    p.add_argument("--objects", nargs="+",
+                   help="objects to run (default: all five catalogue objects: ball, bottle, paper_cup, box, "
+                        "wooden_block); 'family' draws a family object per trial (group, shape, sizes, mass, friction, "
+                        "rest pose: upright, lying or inverted) and 'family:GROUP' one group (box, cylinder, can, bottle, "
+                        "cup, sphere, pen, prism3, prism6, cube, prism8, box_long, prism5, box_thin, cube_small); "
+                        "family objects need --physics mujoco")
     p.add_argument("--seed", type=int, default=0, help="experiment seed (trial k uses seed*1000+k)")
     p.add_argument("--out", help="report folder (default runs/experiment-...)")
     p.add_argument("--profile", default="realistic",

@@ -7,6 +7,11 @@ reproducible and its trials can be rerun one by one with `gripsense pick --sim -
 Every trial depends only on (object, trial seed, options), never on the trials before it, which is
 what lets `jobs > 1` run them in worker processes and `resume` skip the ones already in
 trials.csv with the same result as one uninterrupted run in one process.
+
+`objects` may name the parametric family (MuJoCo world only): `family` draws a group per trial
+from the trial seed, `family:<group>` one group (`pipeline.scenario.family_groups()`). Each
+family trial's drawn object (shape, sizes, mass, friction, rest pose, tilt) is recorded in its
+trials.csv row, and the per-object table has one row per group (`family:box_long`, ...).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import multiprocessing
 import signal
 import time
@@ -24,9 +30,10 @@ from pathlib import Path
 
 from gripsense.atomic import replace_file
 from gripsense.errors import GripsenseError, InputError
-from gripsense.objects import OBJECTS, get_object
+from gripsense.objects import OBJECTS
 from gripsense.pipeline import pick as _pick
 from gripsense.pipeline.pick import PickOptions, run_pick
+from gripsense.pipeline.scenario import is_family
 
 PAPER_SUCCESS_RATE = 0.92
 DEFAULT_PROFILE = "realistic"
@@ -35,6 +42,10 @@ CONFIDENCE = 0.95
 # trials.csv: the columns of before `--resume` first, then the conditions a resumed run must share.
 CSV_COLUMNS = ["object", "seed", "success", "tool", "slips", "compensations", "seconds", "failure_reason",
                "failure_cause", "profile", "compensation", "firmware"]
+# Added after those (a file without them still resumes: physics vertical, the rest unknown): the
+# physics, the table row (the object, or family:<group>), and the trial's drawn object: rest pose,
+# tilt, mass, pad friction, and for a family object its whole spec as JSON (shape, sizes, ...).
+CSV_EXTRA_COLUMNS = ["physics", "group", "rest", "tilt_deg", "mass_kg", "mu", "spec"]
 
 # Failure reason -> cause, first match wins. A reason is one message (a planning, perception or
 # hardware error, matched by its opening words: "starts") or verdicts joined by "; ", matched part
@@ -115,9 +126,20 @@ class Trial:
     compensations: int
     seconds: float
     failure_cause: str | None = None       # failure_cause(failure_reason)
+    group: str | None = None               # its table row: the object, or family:<group> for a family draw
+    rest: str | None = None                # the scenario's rest pose (None: not recorded, an old trials.csv)
+    tilt_rad: float | None = None
+    mass_kg: float | None = None
+    mu: float | None = None
+    spec: str = ""                         # a family object's drawn ObjectSpec, JSON ("" for the catalogue)
 
     def key(self) -> tuple[str, int]:
         return (self.object, self.seed)
+
+    @property
+    def row(self) -> str:
+        """The per-object table's row it counts in."""
+        return self.group or self.object
 
 
 @dataclass
@@ -167,9 +189,13 @@ def _run_trial(job: _TrialJob) -> Trial:
                              compensation=job.compensation, quiet=True, profile=job.profile,
                              physics=job.physics))
     kinds = [e["kind"] for e in r.events]
+    sc = r.outcome.get("scenario") or {}
+    drawn = sc.get("drawn")
     return Trial(job.object, job.seed, r.success, r.tool, r.failure_reason, kinds.count("slip_detected"),
                  kinds.count("compensation_applied"), round(r.timings_s.get("total", 0.0), 3),
-                 failure_cause(r.failure_reason))
+                 failure_cause(r.failure_reason), group=sc.get("object", job.object) if is_family(job.object) else job.object,
+                 rest=sc.get("rest"), tilt_rad=sc.get("tilt_rad"), mass_kg=sc.get("mass_kg"), mu=sc.get("mu"),
+                 spec=json.dumps(drawn, sort_keys=True) if drawn else "")
 
 
 def _ignore_sigint() -> None:
@@ -194,19 +220,18 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     if resume and out_dir is None:
         raise InputError("--resume needs --out, the folder of the run to finish")
     check_profile(profile)
-    from gripsense.pipeline.world_rig import check_physics
+    from gripsense.pipeline.scenario import check_object
+    from gripsense.pipeline.world_rig import check_object_physics, check_physics
     check_physics(physics)
     if physics != "vertical" and firmware != "emulator":
         raise InputError(f"--physics {physics} runs the Python board only: --firmware {firmware} "
                          "needs --physics vertical")
-    if physics != "vertical" and resume:
-        # trials.csv has no physics column: a resumed file could not tell vertical trials from these
-        raise InputError("--resume is for --physics vertical runs: trials.csv does not record the physics")
-    names = [get_object(o).name for o in (objects or list(OBJECTS))]
+    names = [check_object(o) for o in (objects or list(OBJECTS))]
+    check_object_physics(names, physics)
     plan = [_TrialJob(name, trial_seed(seed, k), compensation, firmware, cell, profile, physics)
             for name in names for k in range(trials_per_object)]
     say = progress or (lambda _t: None)
-    conditions = {"profile": profile, "compensation": str(int(compensation)), "firmware": firmware}
+    conditions = {"profile": profile, "compensation": str(int(compensation)), "firmware": firmware, "physics": physics}
     finished: dict[tuple[str, int], Trial] = {}
     if resume:
         finished = _read_trials(out_dir / "trials.csv", {(j.object, j.seed) for j in plan}, conditions)
@@ -240,12 +265,27 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     finally:
         log.close()
     trials = [finished[(j.object, j.seed)] for j in plan]      # plan order, whatever order they ended in
-    result = _summarise(trials, names, compensation, firmware, seed, profile, jobs, resumed,
+    result = _summarise(trials, _rows(trials, names), compensation, firmware, seed, profile, jobs, resumed,
                         round(time.perf_counter() - t0, 1))
     result.physics = physics
     if out_dir is not None:
         write_experiment(out_dir, result)
     return result
+
+
+def _rows(trials: list[Trial], names: list[str]) -> list[str]:
+    """The per-object table's rows in order: each catalogue object, and for a family name the
+    groups its trials drew (in `family_groups()` order)."""
+    from gripsense.pipeline.scenario import family_groups
+    order = {f"family:{g}": k for k, g in enumerate(family_groups())}
+    rows: list[str] = []
+    for name in names:
+        if is_family(name):
+            drawn = {t.row for t in trials if t.object == name}
+            rows += [r for r in sorted(drawn, key=lambda r: (order.get(r, len(order)), r)) if r not in rows]
+        elif name not in rows:
+            rows.append(name)
+    return rows
 
 
 def _run_parallel(pending: list[_TrialJob], workers: int, record: Callable[[Trial], None]) -> None:
@@ -334,15 +374,19 @@ class _TrialLog:
 
 
 def _csv_row(t: Trial, conditions: dict) -> list:
+    opt = lambda v, nd: "" if v is None else round(float(v), nd)
     return [t.object, t.seed, int(t.success), t.tool, t.slips, t.compensations, t.seconds, t.failure_reason or "",
-            t.failure_cause or "", conditions["profile"], conditions["compensation"], conditions["firmware"]]
+            t.failure_cause or "", conditions["profile"], conditions["compensation"], conditions["firmware"],
+            conditions["physics"], t.row, t.rest or "",
+            "" if t.tilt_rad is None else round(math.degrees(float(t.tilt_rad)), 3),
+            opt(t.mass_kg, 5), opt(t.mu, 4), t.spec]
 
 
 def _csv_text(rows: list[list]) -> str:
     """trials.csv's text: the header, then `rows`."""
     out = io.StringIO(newline="")
     w = csv.writer(out)
-    w.writerow(CSV_COLUMNS)
+    w.writerow(CSV_COLUMNS + CSV_EXTRA_COLUMNS)
     w.writerows(rows)
     return out.getvalue()
 
@@ -363,13 +407,19 @@ def _read_trials(path: Path, planned: set[tuple[str, int]], conditions: dict) ->
             raise InputError(f"--resume: {path} line {n} has no {', '.join(missing)} (written before --resume, or "
                              "cut short): rerun without --resume")
         for key, want in conditions.items():
-            if row[key] != want:
-                raise InputError(f"--resume: {path} line {n} was run with {key} {row[key]}, this run asks {want}: "
+            have = row.get(key)
+            if key == "physics" and have is None:
+                have = "vertical"          # written before the physics column: only vertical runs resumed
+            if have != want:
+                raise InputError(f"--resume: {path} line {n} was run with {key} {have}, this run asks {want}: "
                                  "use the same options or another --out")
+        num = lambda key, scale=1.0: float(row[key]) * scale if row.get(key) else None
         try:
             t = Trial(row["object"], int(row["seed"]), row["success"] == "1", row["tool"] or None,
                       row["failure_reason"] or None, int(row["slips"]), int(row["compensations"]),
-                      float(row["seconds"]), row["failure_cause"] or None)
+                      float(row["seconds"]), row["failure_cause"] or None, group=row.get("group") or row["object"],
+                      rest=row.get("rest") or None, tilt_rad=num("tilt_deg", math.pi / 180.0),
+                      mass_kg=num("mass_kg"), mu=num("mu"), spec=row.get("spec") or "")
         except ValueError as exc:
             raise InputError(f"--resume: {path} line {n}: {exc}") from None
         if t.key() not in planned:
@@ -383,7 +433,7 @@ def _summarise(trials: list[Trial], names: list[str], compensation: bool, firmwa
                jobs: int, resumed: int, seconds: float) -> ExperimentResult:
     per_object = {}
     for name in names:
-        ts = [t for t in trials if t.object == name]
+        ts = [t for t in trials if t.row == name]
         ok = sum(t.success for t in ts)
         per_object[name] = {"trials": len(ts), "successes": ok,
                             "success_rate": ok / len(ts),
@@ -417,7 +467,7 @@ def _failure_causes(trials: list[Trial]) -> dict[str, dict]:
         ts = [t for t in failed if (t.failure_cause or OTHER_CAUSE) == cause]
         out[cause] = {"count": n, "share_of_trials": round(n / len(trials), 4),
                       "meaning": "; ".join(meanings.get(cause, ["not in the table: read the reasons"])),
-                      "objects": _count(t.object for t in ts),
+                      "objects": _count(t.row for t in ts),
                       "reasons": _count(t.failure_reason or "" for t in ts)}
     return out
 
@@ -436,13 +486,13 @@ def _ci(ci) -> str:
 def table(result: ExperimentResult) -> str:
     """The per-object table beside the paper's overall 92 %, each rate with its 95 % Wilson interval,
     then the failure-cause table."""
-    lines = [f"{'object':14} {'tool':9} {'success':>9} {'rate':>7} {'95% CI':>10} {'slips':>6} {'comp.':>6}"]
+    lines = [f"{'object':18} {'tool':9} {'success':>9} {'rate':>7} {'95% CI':>10} {'slips':>6} {'comp.':>6}"]
     for name, r in result.per_object.items():
-        lines.append(f"{name:14} {str(r['tool']):9} {r['successes']:>4}/{r['trials']:<4} {r['success_rate']:>6.0%} "
+        lines.append(f"{name:18} {str(r['tool']):9} {r['successes']:>4}/{r['trials']:<4} {r['success_rate']:>6.0%} "
                      f"{_ci(r['ci95']):>10} {r['slips']:>6} {r['compensations']:>6}")
     n = len(result.trials)
     ok = sum(t.success for t in result.trials)
-    lines.append(f"{'overall':14} {'':9} {ok:>4}/{n:<4} {result.success_rate:>6.0%} {_ci(result.ci95):>10}   "
+    lines.append(f"{'overall':18} {'':9} {ok:>4}/{n:<4} {result.success_rate:>6.0%} {_ci(result.ci95):>10}   "
                  f"(paper: {PAPER_SUCCESS_RATE:.0%} over 100; compensation {'on' if result.compensation else 'OFF'}; "
                  f"profile {result.profile})")
     return "\n".join(lines) + "\n\n" + cause_table(result)
@@ -466,7 +516,7 @@ def write_experiment(out_dir: Path, result: ExperimentResult) -> Path:
     _make_dir(out_dir)
     replace_file(out_dir / "experiment.json", json.dumps(result.to_dict(), indent=2) + "\n")
     conditions = {"profile": result.profile, "compensation": str(int(result.compensation)),
-                  "firmware": result.firmware}
+                  "firmware": result.firmware, "physics": result.physics}
     replace_file(out_dir / "trials.csv", _csv_text([_csv_row(t, conditions) for t in result.trials]))
     replace_file(out_dir / "table.txt", table(result) + "\n")
     _plot(out_dir / "success.png", result)
@@ -480,7 +530,7 @@ def _plot(path: Path, result: ExperimentResult) -> None:
 
     names = list(result.per_object)
     rates = [result.per_object[n]["success_rate"] * 100 for n in names]
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.55 * len(names)), 3.6 if len(names) <= 6 else 4.4))
     # The Wilson interval as the error bar: with 20 trials an object at 100 % is only known to be >= 84 %.
     err = [[rates[i] - result.per_object[n]["ci95"][0] * 100 for i, n in enumerate(names)],
            [result.per_object[n]["ci95"][1] * 100 - rates[i] for i, n in enumerate(names)]]
@@ -493,6 +543,8 @@ def _plot(path: Path, result: ExperimentResult) -> None:
     ax.axhline(PAPER_SUCCESS_RATE * 100, color="tab:red", ls="--", lw=1, label="paper overall 92 %")
     ax.axhline(result.success_rate * 100, color="k", ls=":", lw=1,
                label=f"this run {result.success_rate:.0%} (95 % CI {_ci(result.ci95)})")
+    if len(names) > 6:                       # family groups: long names
+        ax.tick_params(axis="x", labelrotation=45, labelsize=7)
     ax.set_ylim(0, 112)
     ax.set_ylabel("success (%)")
     ax.set_title(f"simulated pick and place, compensation {'on' if result.compensation else 'off'}, "

@@ -12,7 +12,6 @@ import numpy as np
 from gripsense.config.cell import load_cell
 from gripsense.errors import GripsenseError, InputError
 from gripsense.motion.planner import PlanError
-from gripsense.objects import get_object
 from gripsense.pipeline.perceive import NoObjectFound, Perception, perceive
 from gripsense.pipeline.recapture import MAX_RECAPTURES
 from gripsense.pipeline.result import PickResult
@@ -58,9 +57,11 @@ def run_pick(opts: PickOptions, on_rig=None, scenario=None) -> PickResult:
     place, e.g. partly out of view)."""
     progress = Progress(opts.quiet)
     if opts.sim:
-        from gripsense.pipeline.world_rig import check_physics
+        from gripsense.pipeline.scenario import check_object
+        from gripsense.pipeline.world_rig import check_object_physics, check_physics
         check_physics(opts.physics)      # a bad name is refused before anything starts, as a bad object is
-        get_object(opts.object)          # a clear error for a bad name before anything starts
+        check_object(opts.object)        # a clear error for a bad name before anything starts
+        check_object_physics([opts.object], opts.physics)
     cell = load_cell(opts.cell)
     result = PickResult(success=False, object=opts.object if opts.sim else "unknown", seed=opts.seed if opts.sim else None)
     perception: Perception | None = None

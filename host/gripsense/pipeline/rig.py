@@ -80,6 +80,9 @@ class SimRig:
     def __init__(self, cell, scenario: Scenario, stack: ExitStack, firmware: str = "emulator"):
         from gripsense.arm.sim import SimulatedLite6
         from gripsense.camera.synthetic import Placement
+        if scenario.drawn is not None or not scenario.upright:
+            raise ConfigError(f"{scenario.object} ({scenario.rest}): the vertical physics has the catalogue's "
+                              "upright objects only; use --physics mujoco")
         self.cell, self.scenario = cell, scenario
         self.spec = scenario.spec
         self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad)
@@ -170,8 +173,14 @@ class EmulatorBoard:
         self.port.board.world = world
 
 
+# The emulator's own object for a family trial: its physics is replaced by the MuJoCo world's
+# (world.board_loop.attach) before the board runs, so this name only starts it.
+FAMILY_STAND_IN = "box"
+
+
 def emulator_url(scenario: Scenario) -> str:
-    query = urllib.parse.urlencode({"object": scenario.object, "seed": scenario.seed, "mu": f"{scenario.mu:.4f}",
+    name = FAMILY_STAND_IN if scenario.drawn is not None else scenario.object
+    query = urllib.parse.urlencode({"object": name, "seed": scenario.seed, "mu": f"{scenario.mu:.4f}",
                                     "mass": f"{scenario.mass_kg:.4f}", "autolift": 0})
     return f"emu://?{query}"
 

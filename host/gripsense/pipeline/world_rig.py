@@ -60,11 +60,27 @@ NOT_APPLIED_ERRORS = ("table_height", "servo_backlash", "servo_offset", "link_la
 LOG_EVERY = 20
 
 
+def axis_elevation_rad(T_base_object) -> float:
+    """The angle of an object's local z axis above the table plane (against gravity): 90 deg upright,
+    0 lying on its side, -90 deg upside down."""
+    z = np.asarray(T_base_object, float)[:3, 2]
+    return float(math.asin(max(-1.0, min(1.0, float(z[2]) / float(np.linalg.norm(z))))))
+
+
 def check_physics(physics: str) -> str:
     """The physics name, or a one-line error."""
     if physics not in PHYSICS:
         raise ConfigError(f"--physics {physics!r} is unknown: use vertical (the default) or mujoco")
     return physics
+
+
+def check_object_physics(objects, physics: str) -> None:
+    """Family objects (`family`, `family:<group>`) need the MuJoCo world: a one-line error on vertical."""
+    from gripsense.pipeline.scenario import is_family
+    family = [o for o in objects if is_family(o.strip().lower())]
+    if family and physics != "mujoco":
+        raise ConfigError(f"{family[0]}: family objects (lying, inverted, any shape) need --physics mujoco; "
+                          f"--physics {physics} has the catalogue's upright objects only")
 
 
 class WorldArm(SimulatedLite6):
@@ -232,7 +248,11 @@ class WorldRig:
                               f"--firmware {firmware} needs --physics vertical")
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
-        self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad)
+        self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad, scenario.rest,
+                                   scenario.tilt_rad, scenario.tilt_azimuth_rad)
+        # how far its axis rises above the table at the start (90 deg upright, 0 lying, -90 inverted):
+        # what "rests as it started" compares for a start other than upright
+        self._start_elevation_rad = axis_elevation_rad(self.placement.T_base_object)
         self.T_flange_camera = hand_eye(cell)
         # The bench's errors for this trial: the world's (the camera renders with them); the host never reads them.
         self._errors = bench_errors.draw(scenario.profile, scenario.seed)
@@ -318,7 +338,12 @@ class WorldRig:
             return {}
         final = self.world.judge()
         v = self._at_release or final
-        pos = self.world.object_pose()[:3, 3]
+        T_obj = self.world.object_pose()
+        pos = T_obj[:3, 3]
+        if not self.scenario.upright:
+            # lying or inverted: where it lies is the middle of its local z extent (as Placement's x, y),
+            # not its base centre (a lying can's base is half its length from its middle)
+            pos = pos + T_obj[:3, 2] * (self.spec.top_height_m / 2)
         place = np.asarray(self.cell.place.position_m, float)
         place_error = float(np.hypot(pos[0] - place[0], pos[1] - place[1]))
         pressure = self.world.cup.pressure_pa if self.world.cup is not None else 0.0
@@ -332,17 +357,39 @@ class WorldRig:
                          "pushed_m": round(float(v.pushed_m), 5),
                          "tipped": bool(v.tipped), "left_behind": bool(v.left_behind)},
                "place_error_m": round(place_error, 5), "final_tilt_deg": round(math.degrees(final.tilt_rad), 2)}
+        if not self.scenario.upright:
+            out["rest"] = {"start": self.scenario.rest,
+                           "start_axis_elevation_deg": round(math.degrees(self._start_elevation_rad), 2),
+                           "final_axis_elevation_deg": round(math.degrees(axis_elevation_rad(self.world.object_pose())), 2)}
         failure = []
         if v.pushed:
             failure.append(f"the world: pushed, its centre moved {v.pushed_m * 1000:.0f} mm before it was lifted")
         if v.left_behind:
             failure.append("the world: left behind, the tool touched it and rose without lifting it")
         if v.lifted and self._at_release is not None and not v.dropped:
-            if final.tilt_rad > UPRIGHT_TOLERANCE_RAD:
-                failure.append(f"the world: not standing at the place, tilted {math.degrees(final.tilt_rad):.0f} deg")
+            failure += self._rest_failure(final)
             if place_error > PLACE_TOLERANCE_M:
                 failure.append(f"the world: it rests {place_error * 1000:.0f} mm from the place position "
                                f"(over {PLACE_TOLERANCE_M * 1000:.0f} mm)")
         if failure:
             out["world_failure"] = "; ".join(failure)
         return out
+
+    def _rest_failure(self, final) -> list[str]:
+        """Rests as it started. Upright starts: its axis within UPRIGHT_TOLERANCE_RAD of where it
+        started (the world's tilt, as before). Other starts (lying, inverted): its axis's elevation
+        above the table within the same tolerance of the start's, whatever it turned about the
+        vertical or about its own axis (a lying can that rolled a little still lies). A family
+        sphere has no orientation to keep: any way up is the same rest."""
+        if self.spec.shape == "sphere" and self.spec.family:
+            return []
+        if self.scenario.upright:
+            if final.tilt_rad > UPRIGHT_TOLERANCE_RAD:
+                return [f"the world: not standing at the place, tilted {math.degrees(final.tilt_rad):.0f} deg"]
+            return []
+        now = axis_elevation_rad(self.world.object_pose())
+        if abs(now - self._start_elevation_rad) > UPRIGHT_TOLERANCE_RAD:
+            return [f"the world: not resting at the place as it started ({self.scenario.rest}): its axis at "
+                    f"{math.degrees(now):.0f} deg to the table, {math.degrees(self._start_elevation_rad):.0f} deg at "
+                    "the start"]
+        return []
