@@ -178,7 +178,7 @@ def test_profile_reaches_each_trial_and_the_report(tmp_path, monkeypatch):
     seen = []
 
     class Picked:
-        success, tool, failure_reason, events, timings_s = True, "vacuum", None, [], {"total": 0.1}
+        success, tool, failure_reason, events, timings_s, outcome = True, "vacuum", None, [], {"total": 0.1}, {}
 
     monkeypatch.setattr(experiment, "run_pick", lambda opts: seen.append(opts.profile) or Picked())
     r = run_experiment(2, ["box"], out_dir=tmp_path, profile="harsh")
