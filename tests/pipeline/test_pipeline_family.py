@@ -114,8 +114,8 @@ def _fake_trial(job):
     sc = draw_scenario(job.object, job.seed, AREA)
     ok = job.seed % 2 == 0
     return Trial(job.object, job.seed, ok, "parallel", None if ok else "no grasp", 0, 0, 0.1,
-                 None if ok else "no_grasp", group=sc.object, rest=sc.rest, tilt_rad=sc.tilt_rad,
-                 mass_kg=sc.mass_kg, mu=sc.mu, spec=json.dumps(sc.drawn, sort_keys=True))
+                 None if ok else "no_grasp", group=sc.object, rest=sc.rest, tilt_deg=round(math.degrees(sc.tilt_rad), 3),
+                 mass_kg=round(sc.mass_kg, 5), mu=round(sc.mu, 4), spec=json.dumps(sc.drawn, sort_keys=True))
 
 
 def test_family_trials_are_tabled_per_group_and_recorded_in_trials_csv(tmp_path, monkeypatch):
@@ -135,7 +135,7 @@ def test_family_trials_are_tabled_per_group_and_recorded_in_trials_csv(tmp_path,
     # --resume on the MuJoCo world now that the physics is recorded; and it reads the groups back
     (tmp_path / "trials.csv").write_text("".join(open(tmp_path / "trials.csv").readlines()[:5]))
     again = run_experiment(12, ["family", "box"], seed=1, out_dir=tmp_path, physics="mujoco", resume=True)
-    assert again.resumed == 4 and again.per_object == r.per_object
+    assert again.resumed == 4 and again.per_object == r.per_object and again.trials == r.trials
     with pytest.raises(experiment.InputError, match="physics mujoco, this run asks vertical"):
         run_experiment(12, ["box"], seed=1, out_dir=tmp_path, resume=True)
 

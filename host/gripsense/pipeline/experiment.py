@@ -128,7 +128,7 @@ class Trial:
     failure_cause: str | None = None       # failure_cause(failure_reason)
     group: str | None = None               # its table row: the object, or family:<group> for a family draw
     rest: str | None = None                # the scenario's rest pose (None: not recorded, an old trials.csv)
-    tilt_rad: float | None = None
+    tilt_deg: float | None = None          # these three rounded as trials.csv keeps them (a resumed trial is the same)
     mass_kg: float | None = None
     mu: float | None = None
     spec: str = ""                         # a family object's drawn ObjectSpec, JSON ("" for the catalogue)
@@ -194,8 +194,13 @@ def _run_trial(job: _TrialJob) -> Trial:
     return Trial(job.object, job.seed, r.success, r.tool, r.failure_reason, kinds.count("slip_detected"),
                  kinds.count("compensation_applied"), round(r.timings_s.get("total", 0.0), 3),
                  failure_cause(r.failure_reason), group=sc.get("object", job.object) if is_family(job.object) else job.object,
-                 rest=sc.get("rest"), tilt_rad=sc.get("tilt_rad"), mass_kg=sc.get("mass_kg"), mu=sc.get("mu"),
+                 rest=sc.get("rest"), tilt_deg=_rounded(sc.get("tilt_rad"), 3, math.degrees),
+                 mass_kg=_rounded(sc.get("mass_kg"), 5), mu=_rounded(sc.get("mu"), 4),
                  spec=json.dumps(drawn, sort_keys=True) if drawn else "")
+
+
+def _rounded(value, digits: int, convert=float) -> float | None:
+    return None if value is None else round(convert(float(value)), digits)
 
 
 def _ignore_sigint() -> None:
@@ -374,12 +379,10 @@ class _TrialLog:
 
 
 def _csv_row(t: Trial, conditions: dict) -> list:
-    opt = lambda v, nd: "" if v is None else round(float(v), nd)
+    opt = lambda v: "" if v is None else v
     return [t.object, t.seed, int(t.success), t.tool, t.slips, t.compensations, t.seconds, t.failure_reason or "",
             t.failure_cause or "", conditions["profile"], conditions["compensation"], conditions["firmware"],
-            conditions["physics"], t.row, t.rest or "",
-            "" if t.tilt_rad is None else round(math.degrees(float(t.tilt_rad)), 3),
-            opt(t.mass_kg, 5), opt(t.mu, 4), t.spec]
+            conditions["physics"], t.row, t.rest or "", opt(t.tilt_deg), opt(t.mass_kg), opt(t.mu), t.spec]
 
 
 def _csv_text(rows: list[list]) -> str:
@@ -413,12 +416,12 @@ def _read_trials(path: Path, planned: set[tuple[str, int]], conditions: dict) ->
             if have != want:
                 raise InputError(f"--resume: {path} line {n} was run with {key} {have}, this run asks {want}: "
                                  "use the same options or another --out")
-        num = lambda key, scale=1.0: float(row[key]) * scale if row.get(key) else None
+        num = lambda key: float(row[key]) if row.get(key) else None
         try:
             t = Trial(row["object"], int(row["seed"]), row["success"] == "1", row["tool"] or None,
                       row["failure_reason"] or None, int(row["slips"]), int(row["compensations"]),
                       float(row["seconds"]), row["failure_cause"] or None, group=row.get("group") or row["object"],
-                      rest=row.get("rest") or None, tilt_rad=num("tilt_deg", math.pi / 180.0),
+                      rest=row.get("rest") or None, tilt_deg=num("tilt_deg"),
                       mass_kg=num("mass_kg"), mu=num("mu"), spec=row.get("spec") or "")
         except ValueError as exc:
             raise InputError(f"--resume: {path} line {n}: {exc}") from None
