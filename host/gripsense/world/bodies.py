@@ -46,9 +46,17 @@ DAMAGE_FORCE_N = {
     "box": 40.0,          # a 0.5 mm folding-carton panel creases under a pad (assumption)
     "wooden_block": 2000.0,  # pine across the grain yields at about 2-5 MPa; 2 MPa x 30 x 30 mm pad
 }
+# The family's (`gripsense.family`; its cup has its own drawn crush force, 3-5 N):
 FAMILY_DAMAGE_FORCE_N = {
-    "box": 40.0, "cube": 2000.0, "cylinder": 50.0, "can": 80.0,   # a drink can's side buckles near 100 N
-    "bottle": 50.0, "sphere": 150.0, "prism": 2000.0, "plate": 500.0, "pen": 200.0,
+    "box": 40.0,          # as the catalogue box: a folding-carton panel creases (assumption)
+    "cube": 2000.0,       # as the wooden block: pine and hardwood cubes (2 MPa over a pad, assumption)
+    "cylinder": 50.0,     # tubes, jars, rolls: as the PET bottle's wall (assumption; glass and wood far more)
+    "can": 80.0,          # an empty drink can's side buckles near 100 N under a narrow pad (assumption)
+    "bottle": 50.0,       # as the catalogue bottle (assumption)
+    "sphere": 150.0,      # as the ball: the ITF deformation test loads 80 N without damage
+    "prism": 2000.0,      # wood or plastic blocks, as the wooden block (assumption)
+    "plate": 500.0,       # melamine or ceramic: far above any grip (assumption)
+    "pen": 200.0,         # a plastic barrel, about 8-15 mm across, cracks well above any grip (assumption)
 }
 
 # Friction with the table (a wooden or laminate work table): sliding mu by surface material,
