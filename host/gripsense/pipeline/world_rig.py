@@ -15,7 +15,9 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   Python firmware), its physics and ADC swapped for the world's by `world.board_loop.attach`;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
-  place position and whether it still stands as it started.
+  place position and whether it still rests as it started (upright: within 15 deg of its start;
+  lying or inverted, a family object's rest from the scenario: its axis's angle to the table
+  within 15 deg of the start's, measured at its middle rather than its base).
 
 - the arm's bench errors: each move's goal (a line's target pose, a joint move's forward
   kinematics) becomes `bench_errors.arm_pose_reached(goal, errors, rng)` (the TCP offset in the
@@ -46,7 +48,8 @@ from gripsense.pipeline.rig import hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
-# Where the object must come to rest: its base centre within this of the cell's place position
+# Where the object must come to rest: its base centre (a lying or inverted start: the middle of
+# its local z extent, as `Placement`'s x, y) within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
 # the box's short side, and the release only drops the object from 5 mm, so a carry that kept the
 # grasp lands within a few mm (the grasp's own offset from the object's axis included).
