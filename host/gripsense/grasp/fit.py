@@ -31,6 +31,10 @@ class JawGeometry:
     pad_height_m: float = 0.044   # pad 44 mm tall, 30 mm wide (emulator.physics)
     pad_width_m: float = 0.030
     pad_setback_m: float = 0.002  # the finger's face behind the pad's: the pad's thickness (world.gripper)
+    tip_below_pad_m: float = 0.003    # the finger tip past the pad's lower edge (world.gripper, assumption)
+    tip_clearance_m: float = 0.003    # the tips stay this far above the table (the table height's error
+                                      # and the cloud's, 1-2 mm each): tips pressed on the table jam the
+                                      # jaws before they meet a low object
     palm_above_tcp_m: float = 0.150   # the palm's underside above the TCP (the pads' centre): the cell's
                                       # 175 mm TCP offset less ~25 mm of servo and mount (assumption, as
                                       # world.scene.PALM_Z_M builds the fingers); what is above the pads
@@ -51,6 +55,11 @@ class JawGeometry:
     def max_depth_m(self) -> float:
         """How far below the object's top the TCP can go before the palm meets the top."""
         return self.palm_above_tcp_m - self.palm_clearance_m
+
+    @property
+    def tip_below_tcp_m(self) -> float:
+        """How far past the TCP (the pads' centre) along the approach the finger tips reach."""
+        return self.pad_height_m / 2 + self.tip_below_pad_m
 
     @property
     def max_width_m(self) -> float:

@@ -9,7 +9,8 @@ approach and the top's height above the table (base z = 0, as everywhere in grip
 camera above a tall block sees only its top face. Under a narrow top (a bottle's cap, neck and
 shoulder cone) the TCP goes deeper, until the pads' upper edge is below where the width across
 the closing axis stops growing (`body_depth`): pads on a cone slide up it when the arm lifts.
-It goes no deeper than the palm allows (`JawGeometry.max_depth_m`) nor below the object's middle.
+It goes no deeper than the palm allows (`JawGeometry.max_depth_m`) nor below the object's middle,
+nor so deep that the finger tips come within `JawGeometry.tip_clearance_m` of the table.
 Over a top wider than the body below it (a paper cup's rim and rolled lip over its tapered wall)
 it goes up instead, until the fingers above the pads clear it (`finger_clear_depth`): the finger
 face stands the pad's thickness behind the pad's, so a rim more than that wider than what the pads
@@ -68,6 +69,7 @@ BODY_WIDTH_TOLERANCE = 0.05      # the body starts where the half-width is withi
 BODY_MIN_TOLERANCE_M = 0.0015    # of its full one: 2-3 sigma of a percentile extent on a noisy cloud
 FINGER_MARGIN_M = 0.0005         # the finger clears the top by the pad's setback less this (the profile's
                                  # percentile noise; a box's straight sides differ by well under it)
+MIN_PAD_OVERLAP_M = 0.002        # the pads' lower edge at least this far below a low object's top
 RIM_OVER_M = 0.003               # under a rim, the pads' upper edge this far above the first surface: a
                                  # rim is gripped on its lip, which must stay on the pads under the
                                  # bench's height error (hand-eye 1-3 mm); a lip 1 mm above the pads
@@ -134,7 +136,8 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
                           jaw: JawGeometry = JawGeometry()) -> tuple[np.ndarray, tuple[str, ...]]:
     """(TCP position (m, base frame), adjustments): the grasp position for orientation q, and the
     rules that moved it: "below_shoulder" (`body_depth`, down past a narrow top), "under_rim"
-    (`finger_clear_depth`, up so that the fingers clear a top wider than the body)."""
+    (`finger_clear_depth`, up so that the fingers clear a top wider than the body),
+    "tips_above_table" (up so that the finger tips stay off the table)."""
     cloud = np.asarray(points_base, dtype=float)
     axes = to_rotation(q_wxyz).as_matrix()          # columns: TCP x, y, z in the base frame
     local = cloud @ axes                            # coordinates along TCP x, y, z
@@ -185,6 +188,17 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
     if clear < depth - 0.001:
         depth = clear
         adjustments.append("under_rim")
+    # The finger tips above the table (base z = 0): on a low object (a pen lying, a small cube)
+    # the rule's depth would put them into it, and the jaws jam on the table before they close.
+    down = -float(axes[2, 2])                       # how much of the approach points down
+    if down > 1e-6:
+        z_first = float((axes @ np.array([along_pads, centre_xy[1], first_surface]))[2])
+        tips_ok = (z_first - jaw.tip_clearance_m) / down - jaw.tip_below_tcp_m
+        if tips_ok < depth - 0.0005:
+            # the TCP may stand above the object's top (a pen: the pads' lower 4 mm on it), but
+            # the pads keep MIN_PAD_OVERLAP_M on the object, or there is nothing to grip
+            depth = max(tips_ok, MIN_PAD_OVERLAP_M - 0.5 * jaw.pad_height_m)
+            adjustments.append("tips_above_table")
     centre_local = np.array([along_pads, centre_xy[1], first_surface + depth])
     return axes @ centre_local, tuple(adjustments)
 

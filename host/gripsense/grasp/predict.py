@@ -40,7 +40,8 @@ class GraspPrediction:
                                             # "below_shoulder": the pads moved down past a narrow top
                                             # (a bottle's neck and shoulder) to its body; "under_rim": the
                                             # pads moved up to a top wider than the body (a cup's rim) so
-                                            # the fingers above them clear it
+                                            # the fingers above them clear it; "tips_above_table": up
+                                            # so the finger tips stay off the table (a low object)
 
     def to_dict(self) -> dict:
         return {"quaternion": [float(v) for v in self.quaternion_wxyz],

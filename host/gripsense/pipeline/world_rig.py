@@ -335,16 +335,14 @@ class WorldRig:
 
     def prepare_grasp(self, tool: str, grasp: Pose) -> str | None:
         """Mount the chosen tool. A scene carries one tool, so the cup gets a world of its own,
-        rebuilt at the arm's joints: nothing has touched the object before this point (the arm
-        only moved the camera), so it stands where the scenario put it. The world, not a
+        rebuilt at the arm's joints with every object where it is now (`World.carry_over_objects`:
+        nothing but gravity has moved it before this point, a body set down on an edge settles). The world, not a
         geometric rule, decides whether the jaws meet the object: nothing to predict here."""
         self.tool = tool
         if tool != self._world_tool:
-            moved = float(np.linalg.norm(self.world.object_pose()[:3, 3] - self.placement.T_base_object[:3, 3]))
-            if moved > 0.001:
-                raise ConfigError(f"mujoco rig: the object moved {moved * 1000:.1f} mm before the grasp; "
-                                  "the world cannot be rebuilt for the other tool")
+            old = self.world
             self._build_world(tool)
+            self.world.carry_over_objects(old)     # where the object has settled, not where it was put
             self._attach()
             self._camera = None
         return None

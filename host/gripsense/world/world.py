@@ -471,6 +471,24 @@ class World:
             out.append((self.data.geom_xpos[g].tolist(), (R[0], R[3], R[6]), (-R[2], -R[5], -R[8])))
         return out
 
+    def carry_over_objects(self, old: "World") -> None:
+        """Put every object where `old` (a world of the same scene with another tool) has it now,
+        moving as it moves, and keep what the judge has seen there (its start, pushes, peak
+        force, time): changing the tool changes the gripper, not the scene, so an object that
+        settled by a millimetre before the grasp stays where it settled."""
+        for o in self.objects:
+            jn = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"{o.name}_free")
+            jo = mujoco.mj_name2id(old.model, mujoco.mjtObj.mjOBJ_JOINT, f"{o.name}_free")
+            if jn < 0 or jo < 0:
+                raise InputError(f"world: object {o.name} is not in both scenes; build them from one placement")
+            qn, qo = int(self.model.jnt_qposadr[jn]), int(old.model.jnt_qposadr[jo])
+            vn, vo = int(self.model.jnt_dofadr[jn]), int(old.model.jnt_dofadr[jo])
+            self.data.qpos[qn:qn + 7] = old.data.qpos[qo:qo + 7]
+            self.data.qvel[vn:vn + 6] = old.data.qvel[vo:vo + 6]
+        mujoco.mj_forward(self.model, self.data)
+        self._start_pos, self._start_z_axis = list(old._start_pos), old._start_z_axis.copy()
+        self._pushed, self._peak_force, self.t_s = old._pushed, old._peak_force, old.t_s
+
     # -- what the world knows -------------------------------------------------------------------
 
     def object_pose(self, index: int = 0) -> np.ndarray:
