@@ -39,7 +39,9 @@ A jaw grasp (TCP quaternion wxyz and position, base frame) is right when all of:
   section's extent within the pads' 30 mm strip (where closing jaws centre a body);
 - the pads' vertical span (44 mm along the approach, 30 mm along TCP x, centred on the TCP)
   overlaps the body's height by at least min(20 mm, half the body's height);
-- the TCP above the table (z > 0).
+- the TCP above the table (z > 0), and the finger tips too: they reach FINGER_TIP_BELOW_PAD_M
+  past the pads' lower edge along the approach, and tips below the table top jam the jaws
+  before they close (the MuJoCo world: a pen gripped with the TCP at its 10 mm top).
 
 A suction point (the product's own pick with the cup) is right when it lies within 3 mm,
 across the face, of a centre where the 3.4 cm circle fits with the tool's clearance, and
@@ -80,6 +82,8 @@ APPROACH_FACE_MIN_AREA_M2 = 4e-4     # a face must be 4 cm² to offer its normal
 WIDTH_STEP_RAD = np.radians(0.25)
 APPROACH_TOL_RAD = np.radians(20.0)  # brief
 AXIS_TOL_RAD = np.radians(15.0)      # brief
+FINGER_TIP_BELOW_PAD_M = 0.003   # the finger tip past the pad's lower edge (an assumption of the
+                                 # gripper's build, as world.gripper.TIP_BELOW_PAD_M)
 CENTRE_TOL_M = 0.010                 # brief
 PAD_OVERLAP_M = 0.020                # brief: min(20 mm, half the body height)
 POINT_TOL_M = 0.003                  # a suction point this close (across the face) to a valid circle centre is on it (assumption: cloud noise)
@@ -445,6 +449,9 @@ def judge_jaw(truth: ObjectTruth, placed: Placed, quaternion_wxyz, position_m) -
         failures.append(f"pads overlap the body by {max(overlap, 0) * 1000:.0f} mm (need {need * 1000:.0f})")
     if p[2] <= 0:
         failures.append(f"TCP {p[2] * 1000:.0f} mm below the table top")
+    tips_z = p[2] - (PAD_HEIGHT_M / 2 + FINGER_TIP_BELOW_PAD_M) * abs(a[2])
+    if p[2] > 0 and tips_z < 0:
+        failures.append(f"finger tips {-tips_z * 1000:.0f} mm below the table top")
     return JawJudgement(not failures, float(np.degrees(approach_err)), float(np.degrees(axis_err)), centre_err,
                         float(overlap), float(p[2]), failures)
 
