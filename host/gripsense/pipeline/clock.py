@@ -4,6 +4,12 @@ In simulation the arm, the physics and the firmware each keep simulated time. Th
 first (its moves take simulated time), then `sync()` advances the gripper board to the arm's
 clock and waits until everything the board sent up to then has been read, so that the pipeline's
 decisions never depend on thread timing.
+
+The Python board answers a request at once; the AVR image in simavr answers after the frame has
+crossed the simulated UART and its main loop has run (a few ms of board time), so its board runs
+that far ahead of the arm's clock until the next `sync()` owes it less. `catch_up()` moves the
+arm's clock to the board's instead (the host waited for those replies): the MuJoCo rig calls it
+before each move, so a move planned in the world's milliseconds ends when the arm's clock says.
 """
 
 from __future__ import annotations
@@ -61,3 +67,13 @@ class SimClock:
         # A reply comes after every frame the board queued before it, so once this heartbeat is
         # answered all earlier telemetry and events have been dispatched.
         self.link.heartbeat()
+
+    def catch_up(self) -> None:
+        """The arm's clock to the board's where replies ran the board ahead (`board.ahead_s`;
+        none on the Python board); then board and arm stand at the same time."""
+        self.sync()
+        ahead = getattr(self.board, "ahead_s", 0.0)
+        if ahead >= 0.0005:
+            self.arm.sleep(ahead)
+            self.board.advance(ahead)       # owed already: the board does not step
+            self._board_t += ahead

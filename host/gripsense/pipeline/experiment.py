@@ -196,9 +196,6 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     check_profile(profile)
     from gripsense.pipeline.world_rig import check_physics
     check_physics(physics)
-    if physics != "vertical" and firmware != "emulator":
-        raise InputError(f"--physics {physics} runs the Python board only: --firmware {firmware} "
-                         "needs --physics vertical")
     if physics != "vertical" and resume:
         # trials.csv has no physics column: a resumed file could not tell vertical trials from these
         raise InputError("--resume is for --physics vertical runs: trials.csv does not record the physics")

@@ -306,6 +306,3 @@ def check_options(opts: PickOptions) -> None:
     check_physics(opts.physics)
     if not opts.sim and opts.physics != "vertical":
         raise InputError("--physics chooses the simulated world: use it with --sim")
-    if opts.physics == "mujoco" and opts.firmware != "emulator":
-        raise InputError(f"--physics mujoco runs the Python board only: --firmware {opts.firmware} "
-                         "needs --physics vertical")

@@ -176,13 +176,16 @@ def emulator_url(scenario: Scenario) -> str:
     return f"emu://?{query}"
 
 
-def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack):
-    """(board, link) for the simulated firmware: "emulator" (Python) or "simavr" (the real AVR image)."""
+def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack, source=None):
+    """(board, link) for the simulated firmware: "emulator" (Python) or "simavr" (the real AVR image).
+
+    `source` (simavr only): what the AVR's pins are wired to (`simavr_board.AdcSource`); by
+    default the vertical physics. The Python board's physics is swapped after it opens."""
     from gripsense.protocol.link import GripperLink
     if firmware == "emulator":
         link = stack.enter_context(GripperLink.open(emulator_url(scenario)))
         return EmulatorBoard(link.port), link
     if firmware == "simavr":
         from gripsense.pipeline.simavr_board import open_simavr_board
-        return open_simavr_board(scenario, stack)
+        return open_simavr_board(scenario, stack, source)
     raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator or simavr")

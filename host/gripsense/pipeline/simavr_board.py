@@ -1,16 +1,26 @@
 """`gripsense pick --sim --firmware simavr`: the real AVR image in simavr as the pick's gripper board.
 
 SimavrPort looks like a pyserial port, so the unmodified GripperLink talks to the firmware through
-the simulated USART. Its far end steps in lock-step, 1 ms at a time: the emulator's physics with
-the servo pulse measured on the pin, the FSR chain's ADC counts into the simulated ADC, then 1 ms
-of the AVR. A request runs the simulation until its reply is out (a few ms of board time, which the
-next advance() then owes less).
+the simulated USART. Its far end steps in lock-step, 1 ms at a time: its ADC source steps the
+physics with the servo pulse measured on the pin and hands back the nine ADC counts (eight FSRs,
+the pressure), which go into the simulated ADC, then 1 ms of the AVR. A request runs the
+simulation until its reply is out (a few ms of board time, which the next advance() then owes less).
+
+The ADC source is the narrow interface `AdcSource`: `step(pulse_us) -> nine counts`, one
+millisecond. Two exist:
+
+- `ChainSource` (the vertical pick, `pipeline.rig.SimRig`): the emulator's `emulator.physics.World`
+  with the board's own `SensorChain`, exactly what the Python board reads on that physics;
+- `world.board_loop.WorldAdc` (the MuJoCo pick, `pipeline.world_rig.WorldRig`): one millisecond of
+  the MuJoCo world and the counts its own sensor chain produced, the same counts
+  `board_loop.attach` hands the Python board.
 """
 
 from __future__ import annotations
 
 import threading
 from contextlib import ExitStack
+from typing import Protocol
 
 from gripsense.emulator.physics import World
 from gripsense.emulator.sensors import SensorChain
@@ -18,17 +28,37 @@ from gripsense.errors import HardwareError
 from gripsense.protocol.framing import DecodedFrame, FrameDecoder
 
 REPLY_LIMIT_MS = 100
+DT_S = 0.001
+
+
+class AdcSource(Protocol):
+    """What the AVR's pins are wired to: one millisecond of physics with the servo pulse measured
+    on D11 (None before the first pulse), and the nine ADC counts the board then reads (A0-A7 the
+    FSRs, A8 the pressure sensor)."""
+
+    def step(self, pulse_us: int | None) -> list[int]: ...
+
+
+class ChainSource:
+    """The emulator's vertical physics through the FSR / divider / ADC chain (the vertical pick)."""
+
+    def __init__(self, world: World, seed: int):
+        self.world = world
+        self.sensors = SensorChain(seed=seed + 1)
+
+    def step(self, pulse_us: int | None) -> list[int]:
+        forces = self.world.step(pulse_us, DT_S)
+        return self.sensors.sample(forces, self.world.vacuum_pa, DT_S)
 
 
 class SimavrPort:
-    """A serial port whose other end is firmware/build/gripsense.elf running in simavr."""
+    """A serial port whose other end is firmware/build/gripsense.elf running in simavr, its ADC fed by `source`."""
 
-    def __init__(self, world: World, seed: int, timeout: float = 0.02):
+    def __init__(self, source: AdcSource, timeout: float = 0.02):
         from gripsense.firmware_sim.simavr import SimBoard
         self.name = "simavr://gripsense.elf"
         self.timeout = timeout
-        self.world = world
-        self.sensors = SensorChain(seed=seed + 1)
+        self.source = source
         self.sim = SimBoard()
         self.t_ms = 0
         self._target_ms = 0
@@ -43,8 +73,7 @@ class SimavrPort:
 
     def _step_ms(self, n: int = 1) -> None:
         for _ in range(n):
-            forces = self.world.step(self.sim.last_pulse_us, 0.001)
-            self.sim.set_adc(self.sensors.sample(forces, self.world.vacuum_pa, 0.001))
+            self.sim.set_adc(self.source.step(self.sim.last_pulse_us))
             self.sim.run_us(1000)
             self.t_ms += 1
             if self.sim.raw_tx:
@@ -97,15 +126,30 @@ class SimavrPort:
         if self._target_ms > self.t_ms:
             self._step_ms(self._target_ms - self.t_ms)
 
+    @property
+    def ahead_s(self) -> float:
+        """How far replies ran the board ahead of the time it was asked to advance to."""
+        return max(0, self.t_ms - self._target_ms) / 1000.0
+
     def set_world(self, world: World) -> None:
-        self.world = world
+        """The vertical pick's physics for this grasp (the sensor chain stays)."""
+        self.source.world = world
+
+    def set_source(self, source: AdcSource) -> None:
+        """Wire the pins to other physics (the MuJoCo rig, when it rebuilds its world for the cup)."""
+        self.source = source
 
 
-def open_simavr_board(scenario, stack: ExitStack):
-    """(board, link) with the AVR image behind the link; builds the image first if needed."""
+def open_simavr_board(scenario, stack: ExitStack, source: AdcSource | None = None):
+    """(board, link) with the AVR image behind the link; builds the image first if needed.
+
+    Without `source` the pins see the vertical physics with no object (`ChainSource`), until the
+    rig's `set_world`; the MuJoCo rig passes its world's `WorldAdc` from the start."""
     from gripsense.protocol.link import GripperLink
-    world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
-    port = SimavrPort(world, scenario.seed)
+    if source is None:
+        world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
+        source = ChainSource(world, scenario.seed)
+    port = SimavrPort(source)
     stack.callback(port.close)
     link = GripperLink(port, name=port.name, timeout_s=2.0)
     stack.callback(link.close)

@@ -46,6 +46,7 @@ from gripsense.pipeline.rig import hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
+FIRMWARES = ("emulator", "simavr")
 # Where the object must come to rest: its base centre within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
 # the box's short side, and the release only drops the object from 5 mm, so a carry that kept the
@@ -81,6 +82,7 @@ class WorldArm(SimulatedLite6):
         self.cell = cell
         self.rig = rig
         self.sync = lambda: None          # set by the rig once its clock exists
+        self.catch_up = lambda: None      # SimClock.catch_up: the AVR's replies take board time
         errors = rig._errors
         # arm errors of this trial: off in the ideal profile, where the world goes exactly where
         # the host commands (its joints are the trajectory's, no IK round trip)
@@ -131,6 +133,7 @@ class WorldArm(SimulatedLite6):
         by the host-world difference blended from start to end, so the log stays smooth."""
         world = self.rig.world
         self._settle_world()
+        self.catch_up()                 # the move starts at the board's time (the world's)
         world.follow(traj)
         t0, n = self._t, len(traj.q_rad) - 1
         dt = traj.dt_s
@@ -227,9 +230,9 @@ class WorldRig:
         from gripsense.camera.synthetic import Placement
         from gripsense.world import bench_errors
         from gripsense.world.world import with_physics
-        if firmware != "emulator":
-            raise ConfigError(f"--physics mujoco runs the Python board only (board_loop.attach); "
-                              f"--firmware {firmware} needs --physics vertical")
+        if firmware not in FIRMWARES:
+            raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator or simavr")
+        self.firmware = firmware
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
         self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad)
@@ -241,10 +244,15 @@ class WorldRig:
         self.arm = WorldArm(cell, self)
         self._build_world("parallel")       # the camera needs a world before the tool is chosen
         stack.enter_context(self.arm)
-        self.board, self.link = open_sim_board("emulator", scenario, stack)
-        self._attach()
+        if firmware == "simavr":
+            # the AVR's pins on this world from power-up: boot and handshake already step it
+            self.board, self.link = open_sim_board("simavr", scenario, stack, source=self._adc_source())
+        else:
+            self.board, self.link = open_sim_board("emulator", scenario, stack)
+            self._attach()
         self.clock = SimClock(self.arm, self.board, self.link)
         self.arm.sync = self.clock.sync
+        self.arm.catch_up = self.clock.catch_up
         self._camera = None
         self._at_release = None
         self._held_from = None
@@ -260,7 +268,16 @@ class WorldRig:
                            errors=self._errors)
         self._world_tool = tool
 
+    def _adc_source(self):
+        from gripsense.world.board_loop import WorldAdc
+        return WorldAdc(self.world)
+
     def _attach(self) -> None:
+        """Wire the board to the current world: the Python board's physics and ADC swapped
+        (`board_loop.attach`), or the AVR image's pins (`SimavrPort.set_source`)."""
+        if self.firmware == "simavr":
+            self.board.set_source(self._adc_source())
+            return
         from gripsense.world.board_loop import attach
         attach(self.board.port.board, self.world)
 

@@ -95,6 +95,24 @@ class WorldCounts:
         return list(s.fsr_counts) + [s.pressure_counts]
 
 
+class WorldAdc:
+    """The MuJoCo world wired to the AVR image's pins (`pipeline.simavr_board.AdcSource`): one
+    millisecond of the world with the servo pulse simavr measured on D11, and the nine ADC counts
+    the world's sensor chain produced, the very counts `WorldCounts` hands the Python board."""
+
+    def __init__(self, world: World):
+        self.physics = WorldPhysics(world)
+
+    @property
+    def world(self) -> World:
+        return self.physics.world
+
+    def step(self, pulse_us: int | None) -> list[int]:
+        self.physics.step(pulse_us, DT_S)
+        s = self.physics.last
+        return list(s.fsr_counts) + [s.pressure_counts]
+
+
 def attach(board: EmulatedBoard, world: World) -> WorldPhysics:
     """Wire a board to a MuJoCo world (its physics and its ADC inputs); returns the physics adapter."""
     physics = WorldPhysics(world)
