@@ -145,10 +145,15 @@ def open_simavr_board(scenario, stack: ExitStack, source: AdcSource | None = Non
 
     Without `source` the pins see the vertical physics with no object (`ChainSource`), until the
     rig's `set_world`; the MuJoCo rig passes its world's `WorldAdc` from the start."""
-    from gripsense.protocol.link import GripperLink
     if source is None:
         world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
         source = ChainSource(world, scenario.seed)
+    return open_simavr_link(source, stack)
+
+
+def open_simavr_link(source: AdcSource, stack: ExitStack):
+    """(port, link): the AVR image with its pins on `source`, the link handshaken; closed by `stack`."""
+    from gripsense.protocol.link import GripperLink
     port = SimavrPort(source)
     stack.callback(port.close)
     link = GripperLink(port, name=port.name, timeout_s=2.0)

@@ -29,6 +29,7 @@ import numpy as np
 
 from gripsense.camera.synthetic import Placement
 from gripsense.config.cell import load_cell
+from gripsense.emulator.actuator import SERVO_FRAME_S
 from gripsense.emulator.board import DT_S, BoardOptions, EmulatedBoard
 from gripsense.emulator.physics import GRASP_HEIGHT_M
 from gripsense.errors import InputError
@@ -62,12 +63,16 @@ class WorldPhysics:
         self.last: Sensors | None = None
         self.true_forces_n: list[tuple[float, ...]] = []     # per step: the true force on each FSR
         self.jaw_normal_n: list[tuple[float, float]] = []     # per step: each pad's normal force on the object
+        self.pulses_us: list[int | None] = []                 # per step: the servo pulse the board drove
+        self.fsr_counts: list[tuple[int, ...]] = []           # per step: the eight FSR counts the board read
 
     def step(self, pulse_us: int | None, dt: float = DT_S) -> list[float]:
         """One millisecond with the board's servo pulse; the eight true FSR forces (N)."""
         if abs(dt - self.world.model.opt.timestep) > 1e-12:
             raise InputError(f"board step {dt} s: the MuJoCo world steps {self.world.model.opt.timestep} s only")
         self.last = self.world.step(pulse_us)
+        self.pulses_us.append(pulse_us)
+        self.fsr_counts.append(self.last.fsr_counts)
         self.true_forces_n.append(self.last.fsr_forces_n)
         self.jaw_normal_n.append(self.world.jaw_normal_n)
         return list(self.last.fsr_forces_n)
@@ -98,10 +103,15 @@ class WorldCounts:
 class WorldAdc:
     """The MuJoCo world wired to the AVR image's pins (`pipeline.simavr_board.AdcSource`): one
     millisecond of the world with the servo pulse simavr measured on D11, and the nine ADC counts
-    the world's sensor chain produced, the very counts `WorldCounts` hands the Python board."""
+    the world's sensor chain produced, the very counts `WorldCounts` hands the Python board.
+
+    The pulses simavr reports are the AVR's Timer1 frames, each as it ends on the pin, so the
+    world's servo takes each one at once (`ServoDrive.framed = False`) instead of latching it at
+    a 20 ms frame phase of its own, which stands for that timer in the Python board's loop."""
 
     def __init__(self, world: World):
         self.physics = WorldPhysics(world)
+        world.servo.framed = False
 
     @property
     def world(self) -> World:
@@ -227,6 +237,10 @@ class TrialResult:
         return self.times("slip_detected")
 
     @property
+    def grip_n(self, state: str = "hold") -> list[float]:
+        """The board's summed FSR force (N) in each telemetry sample taken in `state` (slip analyze's names)."""
+        return [sum(smp.forces_n) for (t, smp), name in zip(self.samples, self.state_names) if name == state]
+
     def compensations(self) -> list[float]:
         return self.times("compensation_applied")
 
@@ -379,3 +393,133 @@ def grip_and_lift(spec, seed: int = 0, *, compensate: bool = True, lift_m: float
         object_z_m=np.asarray(z), tcp_z_m=np.asarray(tcp_z), servo_cdeg=np.asarray(servo, int), state=state, phase=phase, events=list(host.events), verdict=verdict,
         contact_t_s=contact_t, lift_t_s=lift_t, rise_m=rise, max_grip_force_mn=limit_mn,
         telemetry_frames=host.telemetry, notes=notes, lift_m=lift_m)
+
+
+FIRMWARES = ("emulator", "simavr")
+
+
+@dataclass
+class LinkTrial:
+    """One grip-lift-hold on the MuJoCo world through the pipeline's own link and session."""
+
+    firmware: str
+    events: list[dict]              # GripperSession.events (t_s: firmware seconds since the session's first frame)
+    samples: list                   # GripperSession.samples: (t_s, TelemetrySample), at telemetry_hz
+    close_t_s: float | None         # session time of the first telemetry sample in state "closing"
+    pulses_us: list                 # per world step: the servo pulse the board drove (None: no pulse yet)
+    true_forces_n: np.ndarray       # (n, 8) per world step: the world's true force on each FSR
+    fsr_counts: np.ndarray          # (n, 8) per world step: the FSR counts the board read
+    gap_open_m: float               # the jaws' gap before grip_close and after the hold
+    gap_held_m: float
+    verdict: Verdict
+    contact: bool
+    servo_frame_phase_s: float      # when in each 20 ms the world's servo takes a new pulse (world time)
+    close_world_s: float            # the world's time when grip_close was sent
+
+    def times(self, kind: str) -> list[float]:
+        return [e["t_s"] for e in self.events if e["kind"] == kind]
+
+    def since_close(self, kind: str) -> list[float]:
+        """Event times (s) after the board began closing (the first telemetry frame in "closing")."""
+        return [t - self.close_t_s for t in self.times(kind)]
+
+    def grip_n(self, state: str = "hold") -> list[float]:
+        """The board's summed FSR force (N) in each telemetry sample taken in `state` (slip analyze's names)."""
+        return [sum(smp.forces_n) for (t, smp), name in zip(self.samples, self.state_names) if name == state]
+
+    def compensations(self) -> list[float]:
+        return self.times("compensation_applied")
+
+    def states(self) -> list[tuple[float, str]]:
+        """(time since closing began, grip state) at each change of state in the telemetry."""
+        out = []
+        for (t, sample), name in zip(self.samples, self.state_names):
+            if not out or out[-1][1] != name:
+                out.append((t - self.close_t_s, name))
+        return out
+
+    state_names: list = field(default_factory=list)
+
+
+def grip_on_link(spec, seed: int = 0, firmware: str = "emulator", *, lift_m: float = 0.02, hold_s: float = 0.3,
+                 telemetry_hz: int = 1000, contact_threshold_n: float = CONTACT_THRESHOLD_N,
+                 max_grip_force_n: float = MAX_GRIP_FORCE_N, offset_u_m: float = 0.0, start_s: float = 0.1,
+                 servo_frame_phase_s: float | None = None) -> LinkTrial:
+    """Close on `spec` (upright at the origin, the tool on its mocap carriage), lift `lift_m`, hold, release,
+    on either board, through what the pick uses: `GripperLink`, `pipeline.gripper.GripperSession`
+    and `pipeline.clock.SimClock` (the simulated arm's clock, standing still, as its time source).
+
+    firmware "emulator": the Python board behind emu:// with `attach`; "simavr": the AVR image,
+    its pins wired to the world by `WorldAdc` (`pipeline.simavr_board.SimavrPort`). Either way the
+    world steps once per board millisecond with the board's servo pulse, and the board reads the
+    world's counts. A short scene (lift 2 cm, hold 0.3 s), for comparing the boards.
+
+    `grip_close` is sent once the world has run `start_s`. The servo's 20 ms frames: the AVR's are
+    its Timer1's (`LinkTrial.servo_frame_phase_s` gives their phase in world time, when the world
+    first takes a pulse); the Python board's are the world servo's, drawn from `seed`, or put at
+    `servo_frame_phase_s` (mod 20 ms) to run in phase with another trial's."""
+    from contextlib import ExitStack
+
+    from gripsense.arm.sim import SimulatedLite6
+    from gripsense.pipeline.clock import SimClock
+    from gripsense.pipeline.gripper import GripperSession
+    from gripsense.protocol.link import GripperLink
+
+    if firmware not in FIRMWARES:
+        raise InputError(f"grip_on_link firmware {firmware!r}: use {' or '.join(FIRMWARES)}")
+    spec = get_object(spec) if isinstance(spec, str) else spec
+    world = World(spec, tcp_pos=(offset_u_m, 0.0, grasp_height_m(spec)), seed=seed)
+    with ExitStack() as stack:
+        if firmware == "simavr":
+            from gripsense.pipeline.simavr_board import open_simavr_link
+            source = WorldAdc(world)
+            board, link = open_simavr_link(source, stack)
+            physics = source.physics
+        else:
+            from gripsense.pipeline.rig import EmulatorBoard
+            link = stack.enter_context(GripperLink.open(f"emu://?object=bottle&seed={seed}&autolift=0"))
+            board = EmulatorBoard(link.port)
+            physics = attach(link.port.board, world)
+        arm = stack.enter_context(SimulatedLite6.from_cell(load_cell(None)))
+        clock = SimClock(arm, board, link)
+        session = GripperSession(link, clock, telemetry_hz=telemetry_hz)
+        stack.callback(session.close)
+        link.config_set("max_grip_force_mn", int(round(max_grip_force_n * 1000)))
+        link.config_set("contact_threshold_mn", int(round(contact_threshold_n * 1000)))
+        clock.catch_up()                    # the AVR's boot and replies ran its world ahead of the arm's clock
+        clock.wait(max(0.0, start_s - world.t_s))
+        phase = world.servo.frame_phase_s % SERVO_FRAME_S
+        if firmware == "emulator":
+            if servo_frame_phase_s is not None:
+                phase = servo_frame_phase_s % SERVO_FRAME_S
+                t = world.servo.t_s
+                world.servo.frame_phase_s = t + (phase - t) % SERVO_FRAME_S
+        gap_open = world.jaw_gap_m()
+        close_world_s = world.t_s
+        contact = session.close_until_contact(timeout_s=CONTACT_TIMEOUT_S, settle_s=SETTLE_S)
+        if contact:
+            session.notify_lift()
+            world.lift(lift_m, LIFT_SPEED_M_S, ACCEL_M_S2)
+            while world.moving:
+                clock.wait(0.01)
+            clock.wait(hold_s)
+        gap_held = world.jaw_gap_m()
+        verdict = world.judge()
+        session.release(timeout_s=RELEASE_TIMEOUT_S)
+        clock.sync()
+        if firmware == "simavr" and board.sim.pulses:
+            # the AVR's Timer1 frames (it drives no pulse before the first grip command): the world
+            # takes a pulse at the first whole millisecond after it ended, plus one
+            first = board.sim.pulses[0]
+            phase = ((int(first.rise_us + first.width_us) // 1000 + 2) / 1000.0) % SERVO_FRAME_S
+        with session._lock:
+            samples = list(session.samples)
+            names = list(session._phases)
+            events = list(session.events)
+    close_t = next((t for (t, smp), name in zip(samples, names) if name == "closing"), None)
+    n = len(physics.true_forces_n)
+    return LinkTrial(firmware=firmware, events=events, samples=samples, close_t_s=close_t,
+                     pulses_us=list(physics.pulses_us), true_forces_n=np.asarray(physics.true_forces_n).reshape(n, 8),
+                     fsr_counts=np.asarray(physics.fsr_counts, int).reshape(n, 8),
+                     gap_open_m=gap_open, gap_held_m=gap_held, verdict=verdict, contact=contact,
+                     servo_frame_phase_s=phase, close_world_s=close_world_s, state_names=names)

@@ -94,17 +94,24 @@ class ServoDrive:
     pending_pulse_us: int | None = None
     t_s: float = 0.0
     torque_nm: float = 0.0
+    # True: the board gives the width it outputs now (the Python board) and the 20 ms frame is
+    # this drive's (frame_phase_s). False: each width given is a pulse that has just ended on the
+    # pin (the AVR image in simavr, whose Timer1 makes the frames): taken at once.
+    framed: bool = True
 
     def command(self, pulse_us: int | None) -> None:
-        """The pulse width the board outputs now; the servo takes it at its next frame."""
+        """The pulse width the board outputs now; the servo takes it at its next frame (framed),
+        or now (a pulse measured on the pin)."""
         self.pending_pulse_us = pulse_us
+        if not self.framed and pulse_us is not None:
+            self.target_rad = actuator.pulse_to_angle_rad(pulse_us)
 
     def jaw_force_n(self, travel_m: float, travel_speed_m_s: float, dt_s: float) -> float:
         """Advance dt; the closing force on each jaw (N, negative opens) at this travel and speed."""
         self.t_s += dt_s
         if self.t_s >= self.frame_phase_s:
             self.frame_phase_s += actuator.SERVO_FRAME_S
-            if self.pending_pulse_us is not None:
+            if self.framed and self.pending_pulse_us is not None:
                 self.target_rad = actuator.pulse_to_angle_rad(self.pending_pulse_us)
         if self.target_rad is None:
             self.torque_nm = 0.0
