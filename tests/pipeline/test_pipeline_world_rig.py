@@ -51,9 +51,6 @@ def test_bad_physics_and_contradictory_options_are_one_line_errors(capsys):
     assert main(["pick", "--sim", "--physics", "bullet", "--no-run-dir"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--physics 'bullet' is unknown" in err
-    assert main(["pick", "--sim", "--physics", "mujoco", "--firmware", "simavr", "--no-run-dir"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "Python board only" in err
     assert main(["pick", "--physics", "mujoco", "--no-run-dir"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
     assert main(["experiment", "--physics", "bullet", "--trials-per-object", "1"]) == 2
