@@ -237,10 +237,6 @@ class TrialResult:
         return self.times("slip_detected")
 
     @property
-    def grip_n(self, state: str = "hold") -> list[float]:
-        """The board's summed FSR force (N) in each telemetry sample taken in `state` (slip analyze's names)."""
-        return [sum(smp.forces_n) for (t, smp), name in zip(self.samples, self.state_names) if name == state]
-
     def compensations(self) -> list[float]:
         return self.times("compensation_applied")
 
