@@ -211,7 +211,8 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     pending = [j for j in plan if (j.object, j.seed) not in finished]
     plural = "s" if len(names) > 1 else ""
     say(f"experiment: {len(plan)} trials ({len(names)} object{plural} x {trials_per_object}), profile {profile}, "
-        f"compensation {'on' if compensation else 'OFF'}, physics {physics}, {jobs} job{'s' if jobs > 1 else ''}"
+        f"compensation {'on' if compensation else 'OFF'}, physics {physics}, firmware {firmware}, "
+        f"{jobs} job{'s' if jobs > 1 else ''}"
         + (f"; {resumed} already in {out_dir / 'trials.csv'}" if resume else ""))
     log = _TrialLog(out_dir, conditions, [finished[(j.object, j.seed)] for j in plan if (j.object, j.seed) in finished])
     t0 = time.perf_counter()
