@@ -13,6 +13,12 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   whole move (`SimClock.sync`), so the board sees the object while the arm carries it;
 - the board is the emulator's `EmulatedBoard` behind the same emu:// link `SimRig` opens (the
   Python firmware), its physics and ADC swapped for the world's by `world.board_loop.attach`;
+  or, with `firmware="simavr"` (`--firmware simavr`), the AVR image in simavr behind
+  `simavr_board.SimavrPort`, its pins on the world from power-up through `board_loop.WorldAdc`
+  (each millisecond the pulse measured on D11 into `World.step`, the world's eight FSR counts
+  and pressure count into the simulated ADC), rewired with `set_source` when the cup's world is
+  built. The AVR's replies take board time, so each move first lets the arm's clock catch up
+  with the board's (`SimClock.catch_up`) and its setpoints end on the world with the arm's clock;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
   place position and whether it still stands as it started.
@@ -26,7 +32,7 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
 What this rig does not yet apply of the bench errors: the table height, servo backlash and
 offset, link latency (`outcome.bench_errors.applied` / `not_applied` list them). The camera
 renders from the believed flange pose times the hand-eye error, not from where the arm's errors
-really put the flange. The AVR image (simavr) is not wired to this world.
+really put the flange. The native C core is not wired to this world (the Python board or the AVR image).
 """
 
 from __future__ import annotations
@@ -222,7 +228,7 @@ class WorldArm(SimulatedLite6):
 
 
 class WorldRig:
-    """The simulated pick on one MuJoCo world: its arm, its camera, the Python board attached to it."""
+    """The simulated pick on one MuJoCo world: its arm, its camera, the board (Python or the AVR image) on it."""
 
     simulated = True
 

@@ -18,6 +18,11 @@ threshold, `max_compensations = 0` for the ablation, `grip_close` until the boar
 contact and 0.3 s to settle, `grip_lift` as the arm starts the slow lift, a hold, `grip_open`,
 with a heartbeat at least every 250 ms as `pipeline.clock.SimClock` sends them. The world judges
 the object before the release (as `pipeline.rig.SimRig.before_release` does).
+
+The AVR image in simavr runs on the same world through `WorldAdc`, the `AdcSource` that
+`pipeline.simavr_board.SimavrPort` steps each millisecond (the pulse measured on D11 into
+`World.step`, the world's nine counts into the simulated ADC). `grip_on_link` runs one short
+grip-lift-hold through the pipeline's own link, session and clock on either board, to compare them.
 """
 
 from __future__ import annotations
