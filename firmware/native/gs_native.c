@@ -16,6 +16,9 @@
                                    "d T D" (a determinant), "s T STATE" (state changed),
                                    "v T ANGLE PULSE" (commanded angle changed)
      poll [N]                   -> N background passes (EEPROM writes)
+     tick A0..A7 P              -> one sample period with these ADC counts and one background pass, as
+                                   the board's main loop runs them -> servo US (the pulse the HAL
+                                   drives now, -1 before the first): a board stepped 1 ms at a time
      pressure 0|1               -> the next boot has a pressure sensor or not
      eeprom_broken 0|1          -> make EEPROM writes fail or work
      eeprom_erase               -> all 0xFF
@@ -176,6 +179,13 @@ static void command(char *line)
             gs_app_sample(adc);
             flush_tx();
         }
+    } else if (!strcmp(cmd, "tick")) {
+        uint16_t adc[GS_FSR_CHANNELS + 1];
+        for (int i = 0; i <= GS_FSR_CHANNELS; i++)
+            adc[i] = (uint16_t)arg(&save, 0);
+        gs_app_sample(adc);
+        gs_app_poll();
+        printf("servo %ld\n", (long)native_servo_us);
     } else if (!strcmp(cmd, "poll")) {
         long n = arg(&save, 1);
         for (long i = 0; i < n; i++)

@@ -69,3 +69,17 @@ def test_python_board_and_avr_image_decide_alike_on_the_same_world(avr, python_b
     # the grip each one holds at the end of the hold
     assert a.grip_n("hold")[-1] == pytest.approx(b.grip_n("hold")[-1], rel=0.15)
     assert a.gap_held_m == pytest.approx(b.gap_held_m, abs=0.0005)
+
+
+def test_the_native_c_core_on_the_world_decides_exactly_as_the_python_board():
+    """`--firmware native`: the portable C core (the AVR image's own core) on the same pins, its
+    servo pulse framed by the world's servo as the Python board's is: the same world, the same
+    decisions at the same milliseconds."""
+    native = grip_on_link("bottle", seed=0, firmware="native")
+    python_board = grip_on_link("bottle", seed=0, firmware="emulator")
+    assert native.contact and native.verdict.ok and native.verdict.lifted
+    ms = lambda r: [(e["kind"], round((e["t_s"] - r.close_t_s) * 1000)) for e in r.events]  # noqa: E731
+    assert ms(native) == ms(python_board)
+    states = lambda r: [(round(t * 1000), name) for t, name in r.states()[1:]]  # noqa: E731  (from grip_close on)
+    assert states(native) == states(python_board)
+    assert native.pulses_us == python_board.pulses_us

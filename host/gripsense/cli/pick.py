@@ -19,8 +19,9 @@ def register(commands) -> None:
 
 def _common(p) -> None:
     p.add_argument("--cell", help="cell TOML (default: the packaged example; needed on the bench)")
-    p.add_argument("--firmware", choices=("emulator", "simavr"), default="emulator",
-                   help="simulated gripper firmware: the Python emulator or the real AVR image in simavr")
+    p.add_argument("--firmware", choices=("emulator", "simavr", "native"), default="emulator",
+                   help="simulated gripper firmware: the Python emulator, the real AVR image in simavr, "
+                        "or the portable C core compiled for this machine")
     p.add_argument("--no-compensation", action="store_true",
                    help="ablation: the firmware holds its first grip and never compensates")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
@@ -104,7 +105,7 @@ def _experiment(args) -> int:
 
 def _bench_args(p) -> None:
     p.add_argument("--picks", type=int, default=5, help="simulated picks (one per object, round robin)")
-    p.add_argument("--firmware", choices=("emulator", "simavr"), default="emulator")
+    p.add_argument("--firmware", choices=("emulator", "simavr", "native"), default="emulator")
     p.add_argument("--json", action="store_true")
 
 

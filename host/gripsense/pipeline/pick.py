@@ -38,7 +38,7 @@ class PickOptions:
     sim: bool = False
     object: str = "bottle"
     seed: int = 0
-    firmware: str = "emulator"          # simulation only: "emulator" or "simavr"
+    firmware: str = "emulator"          # simulation only: "emulator", "simavr" or "native"
     cell: str | None = None             # cell TOML; None = the packaged example (simulation)
     run_dir: str | None = None          # write report, traces, plots and log here
     compensation: bool = True           # False: the ablation, the board never compensates

@@ -73,7 +73,7 @@ class BenchRig:
 
 
 class SimRig:
-    """The simulated Lite 6, the synthetic camera and the firmware (emulator or AVR image in simavr)."""
+    """The simulated Lite 6, the synthetic camera and the firmware (emulator, AVR image in simavr, native C core)."""
 
     simulated = True
 
@@ -177,9 +177,10 @@ def emulator_url(scenario: Scenario) -> str:
 
 
 def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack, source=None):
-    """(board, link) for the simulated firmware: "emulator" (Python) or "simavr" (the real AVR image).
+    """(board, link) for the simulated firmware: "emulator" (Python), "simavr" (the real AVR image)
+    or "native" (the portable C core compiled for the host).
 
-    `source` (simavr only): what the AVR's pins are wired to (`simavr_board.AdcSource`); by
+    `source` (simavr, native): what the board's pins are wired to (`simavr_board.AdcSource`); by
     default the vertical physics. The Python board's physics is swapped after it opens."""
     from gripsense.protocol.link import GripperLink
     if firmware == "emulator":
@@ -188,4 +189,7 @@ def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack, source=N
     if firmware == "simavr":
         from gripsense.pipeline.simavr_board import open_simavr_board
         return open_simavr_board(scenario, stack, source)
-    raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator or simavr")
+    if firmware == "native":
+        from gripsense.pipeline.native_board import open_native_board
+        return open_native_board(scenario, stack, source)
+    raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")

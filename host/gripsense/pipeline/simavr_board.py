@@ -51,15 +51,16 @@ class ChainSource:
         return self.sensors.sample(forces, self.world.vacuum_pa, DT_S)
 
 
-class SimavrPort:
-    """A serial port whose other end is firmware/build/gripsense.elf running in simavr, its ADC fed by `source`."""
+class SteppedPort:
+    """A serial port whose other end is a firmware build stepped 1 ms at a time with its ADC fed by
+    `source`; subclasses say how to run one millisecond of it (`_board_ms`) and to feed it bytes."""
+
+    name = "stepped://"
+    BOOT_MS = 5
 
     def __init__(self, source: AdcSource, timeout: float = 0.02):
-        from gripsense.firmware_sim.simavr import SimBoard
-        self.name = "simavr://gripsense.elf"
         self.timeout = timeout
         self.source = source
-        self.sim = SimBoard()
         self.t_ms = 0
         self._target_ms = 0
         self._out = bytearray()
@@ -69,22 +70,38 @@ class SimavrPort:
         self._tx = FrameDecoder()        # what the firmware sends
         self._replied: set[int] = set()
         self.is_open = True
-        self._step_ms(5)                 # boot
+
+    # -- what a firmware build provides -----------------------------------------------------------
+    @property
+    def pulse_us(self) -> int | None:
+        """The servo pulse the board drives now (None: none yet)."""
+        raise NotImplementedError
+
+    def _board_ms(self, counts: list[int]) -> bytes:
+        """One millisecond of the firmware with these nine ADC counts; the bytes it sent."""
+        raise NotImplementedError
+
+    def _board_rx(self, data: bytes) -> bytes:
+        """Bytes into the firmware's UART; the bytes it sent at once (none where the UART takes time)."""
+        raise NotImplementedError
+
+    def _board_close(self) -> None:
+        raise NotImplementedError
+
+    def _sent(self, data: bytes) -> None:
+        if not data:
+            return
+        for item in self._tx.feed(data):
+            if isinstance(item, DecodedFrame) and item.message.is_reply:
+                self._replied.add(item.message.seq)
+        with self._data:
+            self._out += data
+            self._data.notify_all()
 
     def _step_ms(self, n: int = 1) -> None:
         for _ in range(n):
-            self.sim.set_adc(self.source.step(self.sim.last_pulse_us))
-            self.sim.run_us(1000)
+            self._sent(self._board_ms(self.source.step(self.pulse_us)))
             self.t_ms += 1
-            if self.sim.raw_tx:
-                data = bytes(self.sim.raw_tx)
-                self.sim.raw_tx.clear()
-                for item in self._tx.feed(data):
-                    if isinstance(item, DecodedFrame) and item.message.is_reply:
-                        self._replied.add(item.message.seq)
-                with self._data:
-                    self._out += data
-                    self._data.notify_all()
 
     # -- the pyserial surface GripperLink uses ---------------------------------------------------
     def write(self, data: bytes) -> int:
@@ -92,9 +109,12 @@ class SimavrPort:
             raise HardwareError("the simulated board's port is closed")
         seqs = [i.message.seq for i in self._rx.feed(bytes(data))
                 if isinstance(i, DecodedFrame) and i.message.spec.is_request]
-        self.sim.write(bytes(data))
         for seq in seqs:
             self._replied.discard(seq)
+        self._sent(self._board_rx(bytes(data)))
+        for seq in seqs:
+            if seq in self._replied:
+                continue
             for _ in range(REPLY_LIMIT_MS):
                 self._step_ms()
                 if seq in self._replied:
@@ -118,7 +138,7 @@ class SimavrPort:
             self.is_open = False
             with self._data:
                 self._data.notify_all()
-            self.sim.close()
+            self._board_close()
 
     # -- the board surface the simulated pick uses -----------------------------------------------
     def advance(self, seconds: float) -> None:
@@ -138,6 +158,36 @@ class SimavrPort:
     def set_source(self, source: AdcSource) -> None:
         """Wire the pins to other physics (the MuJoCo rig, when it rebuilds its world for the cup)."""
         self.source = source
+
+
+class SimavrPort(SteppedPort):
+    """The other end is firmware/build/gripsense.elf running in simavr: the pulse measured on D11,
+    the counts into the simulated ADC, requests through the simulated USART (replies take ms)."""
+
+    def __init__(self, source: AdcSource, timeout: float = 0.02):
+        from gripsense.firmware_sim.simavr import SimBoard
+        super().__init__(source, timeout)
+        self.name = "simavr://gripsense.elf"
+        self.sim = SimBoard()
+        self._step_ms(self.BOOT_MS)
+
+    @property
+    def pulse_us(self) -> int | None:
+        return self.sim.last_pulse_us
+
+    def _board_ms(self, counts: list[int]) -> bytes:
+        self.sim.set_adc(counts)
+        self.sim.run_us(1000)
+        data = bytes(self.sim.raw_tx)
+        self.sim.raw_tx.clear()
+        return data
+
+    def _board_rx(self, data: bytes) -> bytes:
+        self.sim.write(data)
+        return b""
+
+    def _board_close(self) -> None:
+        self.sim.close()
 
 
 def open_simavr_board(scenario, stack: ExitStack, source: AdcSource | None = None):

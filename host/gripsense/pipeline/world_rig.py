@@ -14,11 +14,12 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
 - the board is the emulator's `EmulatedBoard` behind the same emu:// link `SimRig` opens (the
   Python firmware), its physics and ADC swapped for the world's by `world.board_loop.attach`;
   or, with `firmware="simavr"` (`--firmware simavr`), the AVR image in simavr behind
-  `simavr_board.SimavrPort`, its pins on the world from power-up through `board_loop.WorldAdc`
-  (each millisecond the pulse measured on D11 into `World.step`, the world's eight FSR counts
-  and pressure count into the simulated ADC), rewired with `set_source` when the cup's world is
-  built. The AVR's replies take board time, so each move first lets the arm's clock catch up
+  `simavr_board.SimavrPort`, its pins wired to the world after the handshake (as the Python
+  board is attached) through `board_loop.WorldAdc` (each millisecond the pulse measured on D11
+  into `World.step`, the world's eight FSR counts and pressure count into the simulated ADC),
+  rewired with `set_source` when the cup's world is built. The AVR's replies take board time, so each move first lets the arm's clock catch up
   with the board's (`SimClock.catch_up`) and its setpoints end on the world with the arm's clock;
+  or, with `firmware="native"`, the portable C core (`native_board.NativePort`) on the same pins;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
   place position and whether it still stands as it started.
@@ -32,7 +33,7 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
 What this rig does not yet apply of the bench errors: the table height, servo backlash and
 offset, link latency (`outcome.bench_errors.applied` / `not_applied` list them). The camera
 renders from the believed flange pose times the hand-eye error, not from where the arm's errors
-really put the flange. The native C core is not wired to this world (the Python board or the AVR image).
+really put the flange.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from gripsense.pipeline.rig import hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
-FIRMWARES = ("emulator", "simavr")
+FIRMWARES = ("emulator", "simavr", "native")
 # Where the object must come to rest: its base centre within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
 # the box's short side, and the release only drops the object from 5 mm, so a carry that kept the
@@ -237,7 +238,7 @@ class WorldRig:
         from gripsense.world import bench_errors
         from gripsense.world.world import with_physics
         if firmware not in FIRMWARES:
-            raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator or simavr")
+            raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")
         self.firmware = firmware
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
@@ -250,12 +251,11 @@ class WorldRig:
         self.arm = WorldArm(cell, self)
         self._build_world("parallel")       # the camera needs a world before the tool is chosen
         stack.enter_context(self.arm)
-        if firmware == "simavr":
-            # the AVR's pins on this world from power-up: boot and handshake already step it
-            self.board, self.link = open_sim_board("simavr", scenario, stack, source=self._adc_source())
-        else:
-            self.board, self.link = open_sim_board("emulator", scenario, stack)
-            self._attach()
+        # Every board boots and shakes hands on the vertical physics with no object, then is wired
+        # to this world: the world's first millisecond is the same one for all three (the AVR's
+        # replies still step it a few ms more).
+        self.board, self.link = open_sim_board(firmware, scenario, stack)
+        self._attach()
         self.clock = SimClock(self.arm, self.board, self.link)
         self.arm.sync = self.clock.sync
         self.arm.catch_up = self.clock.catch_up
@@ -276,12 +276,13 @@ class WorldRig:
 
     def _adc_source(self):
         from gripsense.world.board_loop import WorldAdc
-        return WorldAdc(self.world)
+        # the AVR's pulses are measured on the pin, frame by frame; the native HAL's is the width it drives now
+        return WorldAdc(self.world, framed=self.firmware == "native")
 
     def _attach(self) -> None:
         """Wire the board to the current world: the Python board's physics and ADC swapped
         (`board_loop.attach`), or the AVR image's pins (`SimavrPort.set_source`)."""
-        if self.firmware == "simavr":
+        if self.firmware in ("simavr", "native"):
             self.board.set_source(self._adc_source())
             return
         from gripsense.world.board_loop import attach

@@ -112,11 +112,13 @@ class WorldAdc:
 
     The pulses simavr reports are the AVR's Timer1 frames, each as it ends on the pin, so the
     world's servo takes each one at once (`ServoDrive.framed = False`) instead of latching it at
-    a 20 ms frame phase of its own, which stands for that timer in the Python board's loop."""
+    a 20 ms frame phase of its own, which stands for that timer in the Python board's loop.
+    `framed=True` for a board that gives the width it outputs now (the native core's HAL), whose
+    frames are then the world servo's, as for the Python board."""
 
-    def __init__(self, world: World):
+    def __init__(self, world: World, framed: bool = False):
         self.physics = WorldPhysics(world)
-        world.servo.framed = False
+        world.servo.framed = framed
 
     @property
     def world(self) -> World:
@@ -396,7 +398,7 @@ def grip_and_lift(spec, seed: int = 0, *, compensate: bool = True, lift_m: float
         telemetry_frames=host.telemetry, notes=notes, lift_m=lift_m)
 
 
-FIRMWARES = ("emulator", "simavr")
+FIRMWARES = ("emulator", "simavr", "native")
 
 
 @dataclass
@@ -471,10 +473,14 @@ def grip_on_link(spec, seed: int = 0, firmware: str = "emulator", *, lift_m: flo
     spec = get_object(spec) if isinstance(spec, str) else spec
     world = World(spec, tcp_pos=(offset_u_m, 0.0, grasp_height_m(spec)), seed=seed)
     with ExitStack() as stack:
-        if firmware == "simavr":
-            from gripsense.pipeline.simavr_board import open_simavr_link
-            source = WorldAdc(world)
-            board, link = open_simavr_link(source, stack)
+        if firmware in ("simavr", "native"):
+            if firmware == "simavr":
+                from gripsense.pipeline.simavr_board import open_simavr_link as open_link
+                source = WorldAdc(world)
+            else:
+                from gripsense.pipeline.native_board import open_native_link as open_link
+                source = WorldAdc(world, framed=True)
+            board, link = open_link(source, stack)
             physics = source.physics
         else:
             from gripsense.pipeline.rig import EmulatorBoard
