@@ -47,6 +47,19 @@ def test_the_ball_is_gripped_by_the_jaws_and_placed_on_the_world():
     assert 1.0 < o["peak_normal_force_n"] < 20.0  # squeezed by the servo, under the board's 20 N limit
 
 
+def test_the_native_c_core_picks_the_ball_on_the_world_as_the_python_board_does():
+    """`--firmware native`: the portable C core on the world's pins (after the handshake, as the
+    Python board is attached): the same pick, event for event, millisecond for millisecond."""
+    python_board = run_pick(PickOptions(sim=True, object="ball", seed=1, quiet=True, physics="mujoco"))
+    native = run_pick(PickOptions(sim=True, object="ball", seed=1, quiet=True, physics="mujoco", firmware="native"))
+    assert native.success, native.failure_reason
+    assert [(e["kind"], round(e["t_s"], 3)) for e in native.events] == \
+        [(e["kind"], round(e["t_s"], 3)) for e in python_board.events]
+    assert native.grasp_pose == python_board.grasp_pose
+    for key in ("place_error_m", "peak_normal_force_n", "slide_m", "final_tilt_deg"):
+        assert native.outcome[key] == python_board.outcome[key]
+
+
 def test_bad_physics_and_contradictory_options_are_one_line_errors(capsys):
     assert main(["pick", "--sim", "--physics", "bullet", "--no-run-dir"]) == 2
     err = capsys.readouterr().err
