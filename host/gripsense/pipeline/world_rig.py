@@ -17,9 +17,10 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   `simavr_board.SimavrPort`, its pins wired to the world after the handshake (as the Python
   board is attached) through `board_loop.WorldAdc` (each millisecond the pulse measured on D11
   into `World.step`, the world's eight FSR counts and pressure count into the simulated ADC),
-  rewired with `set_source` when the cup's world is built. The AVR's replies take board time, so each move first lets the arm's clock catch up
-  with the board's (`SimClock.catch_up`) and its setpoints end on the world with the arm's clock;
-  or, with `firmware="native"`, the portable C core (`native_board.NativePort`) on the same pins;
+  rewired with `set_source` when the cup's world is built. The AVR's replies take board time,
+  so each move first lets the arm's clock catch up with the board's (`SimClock.catch_up`) and
+  its setpoints end on the world with the arm's clock; or, with `firmware="native"`, the
+  portable C core (`native_board.NativePort`) on the same pins;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
   place position and whether it still stands as it started.
