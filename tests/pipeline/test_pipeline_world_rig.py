@@ -22,13 +22,15 @@ def test_the_box_is_sealed_carried_and_placed_by_the_cup_with_the_vertical_rigs_
     assert "vacuum_sealed" in [e["kind"] for e in out["events"]]
     o = out["outcome"]
     assert o["physics"] == "mujoco" and o["world"]["ok"] and o["lifted"] and not o["dropped"] and not o["crushed"]
-    # where MuJoCo left the box: on the table (its base at z = 0) at the place position, upright
-    assert abs(o["object_z_m"]) < 0.002 and o["place_error_m"] < 0.01 and o["final_tilt_deg"] < 2.0
+    # where MuJoCo left the box: on the real table (its base at the drawn table height) at the place position, upright
+    table_z = o["bench_errors"]["table_height_error_m"]
+    assert abs(o["object_z_m"] - table_z) < 0.002 and o["place_error_m"] < 0.01 and o["final_tilt_deg"] < 2.0
     assert o["slide_m"] < 0.002                   # the cup held it where it sealed
     assert o["bench_errors"]["profile"] == "realistic"
     applied = set(o["bench_errors"]["applied"])
     assert {"hand_eye", "arm_repeatability", "tcp_offset", "fsr_gain"} <= applied
-    assert "table_height" in o["bench_errors"]["not_applied"] and not applied & set(o["bench_errors"]["not_applied"])
+    assert {"table_height", "servo_backlash", "servo_offset", "link_latency"} <= applied
+    assert o["bench_errors"]["not_applied"] == []
     code_v, vertical = _pick(capsys, "--object", "box", "--seed", "2")
     assert code_v == 0 and "physics" not in vertical["outcome"]
     assert set(out) == set(vertical)              # the report's keys are the vertical rig's
@@ -49,9 +51,11 @@ def test_the_ball_is_gripped_by_the_jaws_and_placed_on_the_world():
 
 def test_the_native_c_core_picks_the_ball_on_the_world_as_the_python_board_does():
     """`--firmware native`: the portable C core on the world's pins (after the handshake, as the
-    Python board is attached): the same pick, event for event, millisecond for millisecond."""
-    python_board = run_pick(PickOptions(sim=True, object="ball", seed=1, quiet=True, physics="mujoco"))
-    native = run_pick(PickOptions(sim=True, object="ball", seed=1, quiet=True, physics="mujoco", firmware="native"))
+    Python board is attached): the same pick, event for event, millisecond for millisecond. The
+    ideal profile: the link's latency (drawn by the others) is the Python board's only."""
+    opts = dict(sim=True, object="ball", seed=1, quiet=True, physics="mujoco", profile="ideal")
+    python_board = run_pick(PickOptions(**opts))
+    native = run_pick(PickOptions(**opts, firmware="native"))
     assert native.success, native.failure_reason
     assert [(e["kind"], round(e["t_s"], 3)) for e in native.events] == \
         [(e["kind"], round(e["t_s"], 3)) for e in python_board.events]

@@ -23,18 +23,28 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   portable C core (`native_board.NativePort`) on the same pins;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
-  place position and whether it still stands as it started.
+  place position and whether it still rests as it started (upright: within 15 deg of its start;
+  lying or inverted, a family object's rest from the scenario: its axis's angle to the table
+  within 15 deg of the start's, measured at its middle rather than its base).
 
 - the arm's bench errors: each move's goal (a line's target pose, a joint move's forward
   kinematics) becomes `bench_errors.arm_pose_reached(goal, errors, rng)` (the TCP offset in the
   tool frame plus a fresh repeatability draw per move) and the world's trajectory goes there,
   while the arm reports the commanded pose and joints to the host, as the real controller does;
-- the FSR gains of the world's sensor chain are the trial's `fsr_gains(errors)`.
+- the FSR gains of the world's sensor chain are the trial's `fsr_gains(errors)`;
+- the table stands at `true_table_z_m(errors)` (the table plane and the object on it; the host
+  believes z = 0), and the servo drives to `servo_target_rad` through its backlash
+  (`World(errors=...)`, `gripper.ServoDrive`);
+- the board's link has the trial's latency (`EmulatedBoard.set_link_latency(latency_steps)`):
+  the host's frames are handled, the board's frames reach the host, that many ms late; a
+  request's round trip runs the board on and puts the host's clock forward by as much
+  (`WorldClock`).
 
-What this rig does not yet apply of the bench errors: the table height, servo backlash and
-offset, link latency (`outcome.bench_errors.applied` / `not_applied` list them). The camera
-renders from the believed flange pose times the hand-eye error, not from where the arm's errors
-really put the flange.
+Every drawn error is applied on the Python board (`outcome.bench_errors.applied`; `not_applied`
+is empty). On the AVR image and the native core the link's latency is not (it is the Python
+board's `set_link_latency`; the AVR's link has the simulated UART's own timing): `not_applied`
+lists it there. The camera renders from the believed flange pose times the hand-eye error, not
+from where the arm's errors really put the flange.
 """
 
 from __future__ import annotations
@@ -55,7 +65,8 @@ from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
 FIRMWARES = ("emulator", "simavr", "native")
-# Where the object must come to rest: its base centre within this of the cell's place position
+# Where the object must come to rest: its base centre (a lying or inverted start: the middle of
+# its local z extent, as `Placement`'s x, y) within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
 # the box's short side, and the release only drops the object from 5 mm, so a carry that kept the
 # grasp lands within a few mm (the grasp's own offset from the object's axis included).
@@ -63,10 +74,18 @@ PLACE_TOLERANCE_M = 0.03
 # Standing as it started: the same tilt rule the world's judge uses for "tipped".
 UPRIGHT_TOLERANCE_RAD = math.radians(15.0)
 # Which of the trial's bench errors this rig puts into the world (named as in BenchErrors), for the report.
-APPLIED_ERRORS = ("hand_eye", "intrinsics", "depth_scale", "arm_repeatability", "tcp_offset", "fsr_gain")
-NOT_APPLIED_ERRORS = ("table_height", "servo_backlash", "servo_offset", "link_latency")
+APPLIED_ERRORS = ("hand_eye", "intrinsics", "depth_scale", "arm_repeatability", "tcp_offset", "fsr_gain",
+                  "table_height", "servo_backlash", "servo_offset", "link_latency")
+NOT_APPLIED_ERRORS = ()
 # Drawn moves are logged for plots every this many setpoints (the world itself runs every 1 ms).
 LOG_EVERY = 20
+
+
+def axis_elevation_rad(T_base_object) -> float:
+    """The angle of an object's local z axis above the table plane (against gravity): 90 deg upright,
+    0 lying on its side, -90 deg upside down."""
+    z = np.asarray(T_base_object, float)[:3, 2]
+    return float(math.asin(max(-1.0, min(1.0, float(z[2]) / float(np.linalg.norm(z))))))
 
 
 def check_physics(physics: str) -> str:
@@ -74,6 +93,15 @@ def check_physics(physics: str) -> str:
     if physics not in PHYSICS:
         raise ConfigError(f"--physics {physics!r} is unknown: use vertical (the default) or mujoco")
     return physics
+
+
+def check_object_physics(objects, physics: str) -> None:
+    """Family objects (`family`, `family:<group>`) need the MuJoCo world: a one-line error on vertical."""
+    from gripsense.pipeline.scenario import is_family
+    family = [o for o in objects if is_family(o.strip().lower())]
+    if family and physics != "mujoco":
+        raise ConfigError(f"{family[0]}: family objects (lying, inverted, any shape) need --physics mujoco; "
+                          f"--physics {physics} has the catalogue's upright objects only")
 
 
 class WorldArm(SimulatedLite6):
@@ -229,6 +257,26 @@ class WorldArm(SimulatedLite6):
             self._joints = world.arm.q_cmd.copy()
 
 
+class WorldClock(SimClock):
+    """`SimClock` for a board behind a latent link (`EmulatedBoard.set_link_latency`).
+
+    A request's round trip runs the board on by twice the latency inside the request, and the
+    rig puts the host's (the arm's) clock forward by as much (`board_ran`). The heartbeat after
+    each chunk is the simulation's barrier (every frame the link has delivered so far has been
+    dispatched once it is answered): it skips the link's delay (`EmulatedBoard.immediate`), as the
+    bench's heartbeats come from their own thread and cost the pick no time."""
+
+    def board_ran(self, seconds: float) -> None:
+        self._board_t += seconds
+
+    def sync(self) -> None:
+        board = getattr(getattr(self.board, "port", None), "board", None)
+        if board is None or not board.latency_samples:
+            return super().sync()
+        with board.immediate():
+            super().sync()
+
+
 class WorldRig:
     """The simulated pick on one MuJoCo world: its arm, its camera, the board (Python or the AVR image) on it."""
 
@@ -243,7 +291,11 @@ class WorldRig:
         self.firmware = firmware
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
-        self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad)
+        self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad, scenario.rest,
+                                   scenario.tilt_rad, scenario.tilt_azimuth_rad)
+        # how far its axis rises above the table at the start (90 deg upright, 0 lying, -90 inverted):
+        # what "rests as it started" compares for a start other than upright
+        self._start_elevation_rad = axis_elevation_rad(self.placement.T_base_object)
         self.T_flange_camera = hand_eye(cell)
         # The bench's errors for this trial: the world's (the camera renders with them); the host never reads them.
         self._errors = bench_errors.draw(scenario.profile, scenario.seed)
@@ -256,8 +308,8 @@ class WorldRig:
         # to this world: the world's first millisecond is the same one for all three (the AVR's
         # replies still step it a few ms more).
         self.board, self.link = open_sim_board(firmware, scenario, stack)
+        self.clock = WorldClock(self.arm, self.board, self.link)
         self._attach()
-        self.clock = SimClock(self.arm, self.board, self.link)
         self.arm.sync = self.clock.sync
         self.arm.catch_up = self.clock.catch_up
         self._camera = None
@@ -287,7 +339,26 @@ class WorldRig:
             self.board.set_source(self._adc_source())
             return
         from gripsense.world.board_loop import attach
-        attach(self.board.port.board, self.world)
+        board = self.board.port.board
+        attach(board, self.world)
+        # the link's latency: the host's frames reach the board late, the board's reach the host late
+        from gripsense.world.bench_errors import latency_steps
+        n = latency_steps(self._errors)
+        if n or board.latency_samples:
+            board.set_link_latency(n, on_wait=self._waited if n else None)
+
+    def _applied(self) -> dict:
+        """Which bench errors this trial's world and board used: the link's latency is the Python board's only."""
+        if self.firmware == "emulator":
+            return {"applied": list(APPLIED_ERRORS), "not_applied": list(NOT_APPLIED_ERRORS)}
+        board_only = ("link_latency",)
+        return {"applied": [e for e in APPLIED_ERRORS if e not in board_only],
+                "not_applied": list(NOT_APPLIED_ERRORS) + list(board_only)}
+
+    def _waited(self, seconds: float) -> None:
+        """The host waited `seconds` for a reply while the board (and the world) ran on: its clock too."""
+        self.arm.sleep(seconds)
+        self.clock.board_ran(seconds)
 
     def camera(self, T_base_camera):
         from gripsense.world.camera import WorldCamera
@@ -343,7 +414,12 @@ class WorldRig:
             return {}
         final = self.world.judge()
         v = self._at_release or final
-        pos = self.world.object_pose()[:3, 3]
+        T_obj = self.world.object_pose()
+        pos = T_obj[:3, 3]
+        if not self.scenario.upright:
+            # lying or inverted: where it lies is the middle of its local z extent (as Placement's x, y),
+            # not its base centre (a lying can's base is half its length from its middle)
+            pos = pos + T_obj[:3, 2] * (self.spec.top_height_m / 2)
         place = np.asarray(self.cell.place.position_m, float)
         place_error = float(np.hypot(pos[0] - place[0], pos[1] - place[1]))
         pressure = self.world.cup.pressure_pa if self.world.cup is not None else 0.0
@@ -351,23 +427,47 @@ class WorldRig:
                "slide_m": round(self._slide_m, 5), "peak_normal_force_n": round(float(v.peak_force_n), 3),
                "object_z_m": round(float(pos[2]), 5), "vacuum_pa": round(float(pressure), 1),
                "physics": "mujoco",
-               "bench_errors": {**self._errors.to_dict(), "applied": list(APPLIED_ERRORS),
-                                "not_applied": list(NOT_APPLIED_ERRORS)},
+               "bench_errors": {**self._errors.to_dict(), **self._applied()},
                "world": {"ok": bool(v.ok), "reason": v.reason, "pushed": bool(v.pushed),
                          "pushed_m": round(float(v.pushed_m), 5),
                          "tipped": bool(v.tipped), "left_behind": bool(v.left_behind)},
                "place_error_m": round(place_error, 5), "final_tilt_deg": round(math.degrees(final.tilt_rad), 2)}
+        if not self.scenario.upright:
+            out["rest"] = {"start": self.scenario.rest,
+                           "start_axis_elevation_deg": round(math.degrees(self._start_elevation_rad), 2),
+                           "final_axis_elevation_deg": round(math.degrees(axis_elevation_rad(self.world.object_pose())), 2)}
         failure = []
-        if v.pushed:
+        # Jaws closing on an object off their centre push it between them (the linkage couples
+        # them): that is how a parallel gripper centres what it grips, not a failure once the
+        # object is lifted, carried and placed. A push counts when nothing was lifted after it.
+        if v.pushed and not v.lifted:
             failure.append(f"the world: pushed, its centre moved {v.pushed_m * 1000:.0f} mm before it was lifted")
         if v.left_behind:
             failure.append("the world: left behind, the tool touched it and rose without lifting it")
         if v.lifted and self._at_release is not None and not v.dropped:
-            if final.tilt_rad > UPRIGHT_TOLERANCE_RAD:
-                failure.append(f"the world: not standing at the place, tilted {math.degrees(final.tilt_rad):.0f} deg")
+            failure += self._rest_failure(final)
             if place_error > PLACE_TOLERANCE_M:
                 failure.append(f"the world: it rests {place_error * 1000:.0f} mm from the place position "
                                f"(over {PLACE_TOLERANCE_M * 1000:.0f} mm)")
         if failure:
             out["world_failure"] = "; ".join(failure)
         return out
+
+    def _rest_failure(self, final) -> list[str]:
+        """Rests as it started. Upright starts: its axis within UPRIGHT_TOLERANCE_RAD of where it
+        started (the world's tilt, as before). Other starts (lying, inverted): its axis's elevation
+        above the table within the same tolerance of the start's, whatever it turned about the
+        vertical or about its own axis (a lying can that rolled a little still lies). A family
+        sphere has no orientation to keep: any way up is the same rest."""
+        if self.spec.shape == "sphere" and self.spec.family:
+            return []
+        if self.scenario.upright:
+            if final.tilt_rad > UPRIGHT_TOLERANCE_RAD:
+                return [f"the world: not standing at the place, tilted {math.degrees(final.tilt_rad):.0f} deg"]
+            return []
+        now = axis_elevation_rad(self.world.object_pose())
+        if abs(now - self._start_elevation_rad) > UPRIGHT_TOLERANCE_RAD:
+            return [f"the world: not resting at the place as it started ({self.scenario.rest}): its axis at "
+                    f"{math.degrees(now):.0f} deg to the table, {math.degrees(self._start_elevation_rad):.0f} deg at "
+                    "the start"]
+        return []
