@@ -62,6 +62,8 @@ def test_the_native_c_core_picks_the_ball_on_the_world_as_the_python_board_does(
     assert native.grasp_pose == python_board.grasp_pose
     for key in ("place_error_m", "peak_normal_force_n", "slide_m", "final_tilt_deg"):
         assert native.outcome[key] == python_board.outcome[key]
+    assert native.outcome["bench_errors"]["not_applied"] == ["link_latency"]      # the Python board's link only
+    assert python_board.outcome["bench_errors"]["not_applied"] == []
 
 
 def test_bad_physics_and_contradictory_options_are_one_line_errors(capsys):
