@@ -228,9 +228,6 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     from gripsense.pipeline.scenario import check_object
     from gripsense.pipeline.world_rig import check_object_physics, check_physics
     check_physics(physics)
-    if physics != "vertical" and firmware != "emulator":
-        raise InputError(f"--physics {physics} runs the Python board only: --firmware {firmware} "
-                         "needs --physics vertical")
     names = [check_object(o) for o in (objects or list(OBJECTS))]
     check_object_physics(names, physics)
     plan = [_TrialJob(name, trial_seed(seed, k), compensation, firmware, cell, profile, physics)
@@ -244,7 +241,8 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
     pending = [j for j in plan if (j.object, j.seed) not in finished]
     plural = "s" if len(names) > 1 else ""
     say(f"experiment: {len(plan)} trials ({len(names)} object{plural} x {trials_per_object}), profile {profile}, "
-        f"compensation {'on' if compensation else 'OFF'}, physics {physics}, {jobs} job{'s' if jobs > 1 else ''}"
+        f"compensation {'on' if compensation else 'OFF'}, physics {physics}, firmware {firmware}, "
+        f"{jobs} job{'s' if jobs > 1 else ''}"
         + (f"; {resumed} already in {out_dir / 'trials.csv'}" if resume else ""))
     log = _TrialLog(out_dir, conditions, [finished[(j.object, j.seed)] for j in plan if (j.object, j.seed) in finished])
     t0 = time.perf_counter()

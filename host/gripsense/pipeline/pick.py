@@ -37,7 +37,7 @@ class PickOptions:
     sim: bool = False
     object: str = "bottle"
     seed: int = 0
-    firmware: str = "emulator"          # simulation only: "emulator" or "simavr"
+    firmware: str = "emulator"          # simulation only: "emulator", "simavr" or "native"
     cell: str | None = None             # cell TOML; None = the packaged example (simulation)
     run_dir: str | None = None          # write report, traces, plots and log here
     compensation: bool = True           # False: the ablation, the board never compensates
@@ -312,6 +312,3 @@ def check_options(opts: PickOptions) -> None:
     check_physics(opts.physics)
     if not opts.sim and opts.physics != "vertical":
         raise InputError("--physics chooses the simulated world: use it with --sim")
-    if opts.physics == "mujoco" and opts.firmware != "emulator":
-        raise InputError(f"--physics mujoco runs the Python board only: --firmware {opts.firmware} "
-                         "needs --physics vertical")

@@ -13,6 +13,14 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   whole move (`SimClock.sync`), so the board sees the object while the arm carries it;
 - the board is the emulator's `EmulatedBoard` behind the same emu:// link `SimRig` opens (the
   Python firmware), its physics and ADC swapped for the world's by `world.board_loop.attach`;
+  or, with `firmware="simavr"` (`--firmware simavr`), the AVR image in simavr behind
+  `simavr_board.SimavrPort`, its pins wired to the world after the handshake (as the Python
+  board is attached) through `board_loop.WorldAdc` (each millisecond the pulse measured on D11
+  into `World.step`, the world's eight FSR counts and pressure count into the simulated ADC),
+  rewired with `set_source` when the cup's world is built. The AVR's replies take board time,
+  so each move first lets the arm's clock catch up with the board's (`SimClock.catch_up`) and
+  its setpoints end on the world with the arm's clock; or, with `firmware="native"`, the
+  portable C core (`native_board.NativePort`) on the same pins;
 - the outcome is the world's: `World.judge()` at the release (damaged, dropped, pushed, lifted,
   left behind) and, once the arm has retreated, where the object rests relative to the cell's
   place position and whether it still rests as it started (upright: within 15 deg of its start;
@@ -32,9 +40,11 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
   request's round trip runs the board on and puts the host's clock forward by as much
   (`WorldClock`).
 
-Every drawn error is applied (`outcome.bench_errors.applied`; `not_applied` is empty). The
-camera renders from the believed flange pose times the hand-eye error, not from where the arm's
-errors really put the flange. The AVR image (simavr) is not wired to this world.
+Every drawn error is applied on the Python board (`outcome.bench_errors.applied`; `not_applied`
+is empty). On the AVR image and the native core the link's latency is not (it is the Python
+board's `set_link_latency`; the AVR's link has the simulated UART's own timing): `not_applied`
+lists it there. The camera renders from the believed flange pose times the hand-eye error, not
+from where the arm's errors really put the flange.
 """
 
 from __future__ import annotations
@@ -54,6 +64,7 @@ from gripsense.pipeline.rig import hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
+FIRMWARES = ("emulator", "simavr", "native")
 # Where the object must come to rest: its base centre (a lying or inverted start: the middle of
 # its local z extent, as `Placement`'s x, y) within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
@@ -107,6 +118,7 @@ class WorldArm(SimulatedLite6):
         self.cell = cell
         self.rig = rig
         self.sync = lambda: None          # set by the rig once its clock exists
+        self.catch_up = lambda: None      # SimClock.catch_up: the AVR's replies take board time
         errors = rig._errors
         # arm errors of this trial: off in the ideal profile, where the world goes exactly where
         # the host commands (its joints are the trajectory's, no IK round trip)
@@ -157,6 +169,7 @@ class WorldArm(SimulatedLite6):
         by the host-world difference blended from start to end, so the log stays smooth."""
         world = self.rig.world
         self._settle_world()
+        self.catch_up()                 # the move starts at the board's time (the world's)
         world.follow(traj)
         t0, n = self._t, len(traj.q_rad) - 1
         dt = traj.dt_s
@@ -265,7 +278,7 @@ class WorldClock(SimClock):
 
 
 class WorldRig:
-    """The simulated pick on one MuJoCo world: its arm, its camera, the Python board attached to it."""
+    """The simulated pick on one MuJoCo world: its arm, its camera, the board (Python or the AVR image) on it."""
 
     simulated = True
 
@@ -273,9 +286,9 @@ class WorldRig:
         from gripsense.camera.synthetic import Placement
         from gripsense.world import bench_errors
         from gripsense.world.world import with_physics
-        if firmware != "emulator":
-            raise ConfigError(f"--physics mujoco runs the Python board only (board_loop.attach); "
-                              f"--firmware {firmware} needs --physics vertical")
+        if firmware not in FIRMWARES:
+            raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")
+        self.firmware = firmware
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
         self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad, scenario.rest,
@@ -291,10 +304,14 @@ class WorldRig:
         self.arm = WorldArm(cell, self)
         self._build_world("parallel")       # the camera needs a world before the tool is chosen
         stack.enter_context(self.arm)
-        self.board, self.link = open_sim_board("emulator", scenario, stack)
+        # Every board boots and shakes hands on the vertical physics with no object, then is wired
+        # to this world: the world's first millisecond is the same one for all three (the AVR's
+        # replies still step it a few ms more).
+        self.board, self.link = open_sim_board(firmware, scenario, stack)
         self.clock = WorldClock(self.arm, self.board, self.link)
         self._attach()
         self.arm.sync = self.clock.sync
+        self.arm.catch_up = self.clock.catch_up
         self._camera = None
         self._at_release = None
         self._held_from = None
@@ -310,7 +327,17 @@ class WorldRig:
                            errors=self._errors)
         self._world_tool = tool
 
+    def _adc_source(self):
+        from gripsense.world.board_loop import WorldAdc
+        # the AVR's pulses are measured on the pin, frame by frame; the native HAL's is the width it drives now
+        return WorldAdc(self.world, framed=self.firmware == "native")
+
     def _attach(self) -> None:
+        """Wire the board to the current world: the Python board's physics and ADC swapped
+        (`board_loop.attach`), or the AVR image's pins (`SimavrPort.set_source`)."""
+        if self.firmware in ("simavr", "native"):
+            self.board.set_source(self._adc_source())
+            return
         from gripsense.world.board_loop import attach
         board = self.board.port.board
         attach(board, self.world)
@@ -319,6 +346,14 @@ class WorldRig:
         n = latency_steps(self._errors)
         if n or board.latency_samples:
             board.set_link_latency(n, on_wait=self._waited if n else None)
+
+    def _applied(self) -> dict:
+        """Which bench errors this trial's world and board used: the link's latency is the Python board's only."""
+        if self.firmware == "emulator":
+            return {"applied": list(APPLIED_ERRORS), "not_applied": list(NOT_APPLIED_ERRORS)}
+        board_only = ("link_latency",)
+        return {"applied": [e for e in APPLIED_ERRORS if e not in board_only],
+                "not_applied": list(NOT_APPLIED_ERRORS) + list(board_only)}
 
     def _waited(self, seconds: float) -> None:
         """The host waited `seconds` for a reply while the board (and the world) ran on: its clock too."""
@@ -390,8 +425,7 @@ class WorldRig:
                "slide_m": round(self._slide_m, 5), "peak_normal_force_n": round(float(v.peak_force_n), 3),
                "object_z_m": round(float(pos[2]), 5), "vacuum_pa": round(float(pressure), 1),
                "physics": "mujoco",
-               "bench_errors": {**self._errors.to_dict(), "applied": list(APPLIED_ERRORS),
-                                "not_applied": list(NOT_APPLIED_ERRORS)},
+               "bench_errors": {**self._errors.to_dict(), **self._applied()},
                "world": {"ok": bool(v.ok), "reason": v.reason, "pushed": bool(v.pushed),
                          "pushed_m": round(float(v.pushed_m), 5),
                          "tipped": bool(v.tipped), "left_behind": bool(v.left_behind)},
