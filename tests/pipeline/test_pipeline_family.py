@@ -60,10 +60,11 @@ def test_bad_names_are_one_line_errors(capsys):
                  "--out", "/tmp/never-family"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "unknown object 'family:nope'" in err and "cube_small" in err
-    assert main(["experiment", "--objects", "family", "--trials-per-object", "1", "--out", "/tmp/never-family"]) == 2
+    assert main(["experiment", "--objects", "family", "--physics", "vertical", "--trials-per-object", "1",
+                 "--out", "/tmp/never-family"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "need --physics mujoco" in err
-    assert main(["pick", "--sim", "--object", "family:box", "--no-run-dir"]) == 2
+    assert main(["pick", "--sim", "--object", "family:box", "--physics", "vertical", "--no-run-dir"]) == 2
     assert "need --physics mujoco" in capsys.readouterr().err
 
 
@@ -88,6 +89,7 @@ def test_the_rest_pose_reaches_the_world():
             rig = WorldRig(cell, sc, stack)
             assert rig.placement.rest == rest
             T = rig.world.object_pose()
+            T[2, 3] -= rig.world.table_z_m          # the bench's table height error, hidden from the host
             assert np.allclose(T, rig.placement.T_base_object, atol=1e-6)
             want = {"lying": 0.0, "inverted": -90.0}[rest]
             if sc.spec.shape == "frustum" and rest == "lying":
@@ -137,7 +139,7 @@ def test_family_trials_are_tabled_per_group_and_recorded_in_trials_csv(tmp_path,
     again = run_experiment(12, ["family", "box"], seed=1, out_dir=tmp_path, physics="mujoco", resume=True)
     assert again.resumed == 4 and again.per_object == r.per_object and again.trials == r.trials
     with pytest.raises(experiment.InputError, match="physics mujoco, this run asks vertical"):
-        run_experiment(12, ["box"], seed=1, out_dir=tmp_path, resume=True)
+        run_experiment(12, ["box"], seed=1, out_dir=tmp_path, resume=True, physics="vertical")
 
 
 def test_resume_reads_a_trials_csv_of_before_the_new_columns(tmp_path, monkeypatch):
@@ -145,7 +147,7 @@ def test_resume_reads_a_trials_csv_of_before_the_new_columns(tmp_path, monkeypat
     old = [CSV_COLUMNS, ["box", "0", "1", "vacuum", "0", "0", "0.1", "", "", "realistic", "1", "emulator"]]
     with open(tmp_path / "trials.csv", "w", newline="") as fh:
         csv.writer(fh).writerows(old)
-    r = run_experiment(2, ["box"], seed=0, out_dir=tmp_path, resume=True)
+    r = run_experiment(2, ["box"], seed=0, out_dir=tmp_path, resume=True, physics="vertical")
     assert r.resumed == 1 and [t.seed for t in r.trials] == [0, 1] and r.per_object["box"]["trials"] == 2
     rows = list(csv.DictReader(open(tmp_path / "trials.csv")))
     assert rows[0]["physics"] == "vertical" and rows[0]["group"] == "box" and rows[0]["rest"] == ""

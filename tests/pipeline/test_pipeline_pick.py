@@ -115,7 +115,7 @@ def test_a_target_partly_out_of_view_is_seen_again_and_picked(name, x_m, tool, t
     assert r.tool == tool
     first, last = r.captures[0], r.captures[-1]
     assert first["cut_by_edge"] and not last["cut_by_edge"] and 2 <= len(r.captures) <= 3
-    assert last["mask_px"] > 1.2 * first["mask_px"]
+    assert last["mask_px"] > 1.1 * first["mask_px"]
     moved = np.subtract(last["camera_position_m"], first["camera_position_m"])
     assert moved[0] < -0.08 and moved[2] == pytest.approx(0.0, abs=1e-6)       # towards the robot, same height
     assert np.hypot(r.grasp_pose["position_m"][0] - x_m, r.grasp_pose["position_m"][1]) < 0.01

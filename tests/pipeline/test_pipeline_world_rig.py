@@ -31,7 +31,7 @@ def test_the_box_is_sealed_carried_and_placed_by_the_cup_with_the_vertical_rigs_
     assert {"hand_eye", "arm_repeatability", "tcp_offset", "fsr_gain"} <= applied
     assert {"table_height", "servo_backlash", "servo_offset", "link_latency"} <= applied
     assert o["bench_errors"]["not_applied"] == []
-    code_v, vertical = _pick(capsys, "--object", "box", "--seed", "2")
+    code_v, vertical = _pick(capsys, "--physics", "vertical", "--object", "box", "--seed", "2")
     assert code_v == 0 and "physics" not in vertical["outcome"]
     assert set(out) == set(vertical)              # the report's keys are the vertical rig's
     assert set(vertical["outcome"]) <= set(o)     # and every outcome key it reports is there too
@@ -74,3 +74,31 @@ def test_bad_physics_and_contradictory_options_are_one_line_errors(capsys):
     assert capsys.readouterr().err.count("\n") == 1
     assert main(["experiment", "--physics", "bullet", "--trials-per-object", "1"]) == 2
     assert "--physics 'bullet' is unknown" in capsys.readouterr().err
+
+
+def test_the_camera_renders_from_where_the_arms_errors_put_the_flange():
+    # the arm reports the commanded pose; the world's flange is off it by the TCP offset and the
+    # repeatability draw, and the eye-in-hand camera rides on that flange, not on the belief
+    from contextlib import ExitStack
+
+    import numpy as np
+
+    from gripsense.arm.pose import Pose
+    from gripsense.config.cell import load_cell
+    from gripsense.pipeline.scenario import draw_scenario
+    from gripsense.pipeline.world_rig import WorldRig
+    cell = load_cell(None)
+    for profile, moved in (("harsh", True), ("ideal", False)):
+        with ExitStack() as stack:
+            rig = WorldRig(cell, draw_scenario("box", 2, profile=profile), stack)
+            start = rig.arm.get_pose()
+            rig.arm.move_linear(Pose(start.position_m + [0.02, 0.0, -0.03], start.rotation))
+            believed = rig.arm.get_flange_pose().as_matrix() @ rig.T_flange_camera
+            cam = rig.camera(believed)
+            true = rig.world.flange_pose().as_matrix() @ rig.T_flange_camera
+            off = float(np.linalg.norm(true[:3, 3] - believed[:3, 3]))
+            if moved:
+                np.testing.assert_allclose(cam.T_base_camera, true, atol=1e-9)
+                assert off > 0.0005            # harsh: the arm's errors are millimetres
+            else:
+                np.testing.assert_allclose(cam.T_base_camera, believed, atol=0)

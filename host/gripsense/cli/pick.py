@@ -25,9 +25,10 @@ def _common(p) -> None:
     p.add_argument("--no-compensation", action="store_true",
                    help="ablation: the firmware holds its first grip and never compensates")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
-    p.add_argument("--physics", default="vertical",
-                   help="simulated world: vertical (default: emulator/physics.py, objects upright, vertical motion) "
-                        "or mujoco (gripsense.world: the Lite 6, camera and board on one MuJoCo scene)")
+    p.add_argument("--physics", default=None,
+                   help="simulated world: mujoco (default: gripsense.world, the Lite 6, camera, board and objects "
+                        "on one MuJoCo scene with the bench's errors) or vertical (emulator/physics.py: the "
+                        "paper's objects upright, vertical motion, no bench errors; a fast reference)")
 
 
 def _pick_args(p) -> None:
@@ -35,7 +36,7 @@ def _pick_args(p) -> None:
                    help="simulated Lite 6, synthetic camera and firmware emulator; no hardware, no config needed")
     p.add_argument("--object", default="bottle",
                    help="simulation: ball, bottle, paper_cup, box or wooden_block; family or family:GROUP "
-                        "(a family object drawn from --seed, with --physics mujoco: see experiment --help)")
+                        "(a family object drawn from --seed, on the MuJoCo world: see experiment --help)")
     p.add_argument("--seed", type=int, default=0, help="simulation: the scene (pose, mass, friction, noise)")
     p.add_argument("--run-dir", help="folder for report.json, traces, plots and log (default runs/pick-...)")
     p.add_argument("--no-run-dir", action="store_true", help="write no run folder")
@@ -43,6 +44,14 @@ def _pick_args(p) -> None:
     p.add_argument("--grasp-model", help="grasp checkpoint, or 'pca' (default: the shipped PointNet++)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     _common(p)
+
+
+def _physics(args) -> str:
+    """The simulated world: --physics, or the default; a --physics without --sim is a one-line error."""
+    from gripsense.pipeline.world_rig import DEFAULT_PHYSICS
+    if args.physics is not None and not getattr(args, "sim", True):
+        raise InputError("--physics chooses the simulated world: use it with --sim")
+    return args.physics or DEFAULT_PHYSICS
 
 
 def _pick(args) -> int:
@@ -54,7 +63,7 @@ def _pick(args) -> int:
         run_dir = args.run_dir or str(Path("runs") / name)
     opts = PickOptions(sim=args.sim, object=args.object, seed=args.seed, firmware=args.firmware, cell=args.cell,
                        run_dir=run_dir, compensation=not args.no_compensation, detector=args.detector,
-                       grasp_model=args.grasp_model, quiet=args.quiet or args.json, physics=args.physics)
+                       grasp_model=args.grasp_model, quiet=args.quiet or args.json, physics=_physics(args))
     check_options(opts)
     result = run_pick(opts)
     if args.json:
@@ -74,12 +83,13 @@ def _experiment_args(p) -> None:
                         "wooden_block); 'family' draws a family object per trial (group, shape, sizes, mass, friction, "
                         "rest pose: upright, lying or inverted) and 'family:GROUP' one group (box, cylinder, can, bottle, "
                         "cup, sphere, pen, prism3, prism6, cube, prism8, box_long, prism5, box_thin, cube_small); "
-                        "family objects need --physics mujoco")
+                        "family objects need the MuJoCo world (the default physics)")
     p.add_argument("--seed", type=int, default=0, help="experiment seed (trial k uses seed*1000+k)")
     p.add_argument("--out", help="report folder (default runs/experiment-...)")
     p.add_argument("--profile", default="realistic",
-                   help="bench errors: ideal, realistic (default) or harsh; recorded in each trial's scenario, "
-                        "in effect once trials run on the MuJoCo world")
+                   help="bench errors: ideal, realistic (default) or harsh, drawn per trial and hidden from the "
+                        "host (hand-eye, intrinsics, arm, table height, FSR gains, servo, latency); the vertical "
+                        "physics has none and only records it")
     p.add_argument("--jobs", type=int, default=1, help="trials in parallel worker processes (same results as 1)")
     p.add_argument("--resume", action="store_true",
                    help="keep the trials already in --out's trials.csv and run only the others")
@@ -98,7 +108,7 @@ def _experiment(args) -> int:
     try:
         result = run_experiment(args.trials_per_object, args.objects, args.seed, not args.no_compensation,
                                 args.firmware, args.cell, out, say, profile=args.profile, jobs=args.jobs,
-                                resume=args.resume, physics=args.physics)
+                                resume=args.resume, physics=_physics(args))
     except ExperimentInterrupted as exc:
         print(f"gripsense: {exc}", file=sys.stderr)
         return exc.exit_code

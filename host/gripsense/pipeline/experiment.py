@@ -159,7 +159,7 @@ class ExperimentResult:
     profile: str = DEFAULT_PROFILE
     jobs: int = 1
     resumed: int = 0                   # trials read back from trials.csv instead of run
-    physics: str = "vertical"          # the simulated world the trials ran on (pick --physics)
+    physics: str = "mujoco"            # the simulated world the trials ran on (pick --physics)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -181,7 +181,7 @@ class _TrialJob:
     firmware: str
     cell: str | None
     profile: str
-    physics: str = "vertical"
+    physics: str = "mujoco"
 
 
 def _run_trial(job: _TrialJob) -> Trial:
@@ -213,7 +213,7 @@ def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None
                    compensation: bool = True, firmware: str = "emulator", cell: str | None = None,
                    out_dir: Path | None = None, progress: Callable[[str], None] | None = None, *,
                    profile: str = DEFAULT_PROFILE, jobs: int = 1, resume: bool = False,
-                   physics: str = "vertical") -> ExperimentResult:
+                   physics: str = "mujoco") -> ExperimentResult:
     """Run the trials (in `jobs` worker processes), appending each to out_dir/trials.csv as it ends.
 
     `resume` reads the trials already in out_dir/trials.csv and runs only the others. Ctrl-C

@@ -46,7 +46,7 @@ class PickOptions:
     grasp_model: str | None = None      # grasp checkpoint or "pca"; None = the shipped PointNet++
     quiet: bool = False
     profile: str = "realistic"          # simulation: bench-error profile, recorded in the scenario (scenario.py)
-    physics: str = "vertical"           # simulation: "vertical" (emulator/physics.py) or "mujoco" (world_rig.py)
+    physics: str = "mujoco"             # simulation: "mujoco" (world_rig.py, the default) or "vertical" (emulator/physics.py)
 
 
 def run_pick(opts: PickOptions, on_rig=None, scenario=None) -> PickResult:
@@ -310,5 +310,5 @@ def check_options(opts: PickOptions) -> None:
         raise InputError(f"--seed {opts.seed}: use a non-negative integer")
     from gripsense.pipeline.world_rig import check_physics
     check_physics(opts.physics)
-    if not opts.sim and opts.physics != "vertical":
+    if not opts.sim and opts.physics != "mujoco":
         raise InputError("--physics chooses the simulated world: use it with --sim")

@@ -43,8 +43,8 @@ one MuJoCo scene per trial instead of the vertical physics of `emulator/physics.
 Every drawn error is applied on the Python board (`outcome.bench_errors.applied`; `not_applied`
 is empty). On the AVR image and the native core the link's latency is not (it is the Python
 board's `set_link_latency`; the AVR's link has the simulated UART's own timing): `not_applied`
-lists it there. The camera renders from the believed flange pose times the hand-eye error, not
-from where the arm's errors really put the flange.
+lists it there. The camera renders from the world's flange (where the arm's errors really put
+it) times the cell's hand-eye and the trial's hand-eye error (`WorldRig.camera`).
 """
 
 from __future__ import annotations
@@ -64,6 +64,8 @@ from gripsense.pipeline.rig import hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
+DEFAULT_PHYSICS = "mujoco"          # pick --sim and experiment; vertical stays as the fast reference
+                                    # (tests/pipeline/test_pipeline_physics_agreement.py)
 FIRMWARES = ("emulator", "simavr", "native")
 # Where the object must come to rest: its base centre (a lying or inverted start: the middle of
 # its local z extent, as `Placement`'s x, y) within this of the cell's place position
@@ -91,7 +93,7 @@ def axis_elevation_rad(T_base_object) -> float:
 def check_physics(physics: str) -> str:
     """The physics name, or a one-line error."""
     if physics not in PHYSICS:
-        raise ConfigError(f"--physics {physics!r} is unknown: use vertical (the default) or mujoco")
+        raise ConfigError(f"--physics {physics!r} is unknown: use mujoco (the default) or vertical")
     return physics
 
 
@@ -361,11 +363,19 @@ class WorldRig:
         self.clock.board_ran(seconds)
 
     def camera(self, T_base_camera):
+        """The camera where it really is: on the world's flange (which the arm's errors put off the
+        commanded pose) at the cell's hand-eye, the trial's hand-eye error on top (`WorldCamera`).
+        `T_base_camera` is where the host believes it is; with no arm errors (the ideal profile)
+        the two are the same and the believed pose is used as it is."""
         from gripsense.world.camera import WorldCamera
+        T = T_base_camera
+        if self.arm._arm_errors:
+            self.arm._settle_world()
+            T = self.world.flange_pose().as_matrix() @ self.T_flange_camera
         if self._camera is None:
-            self._camera = WorldCamera(self.world, T_base_camera, seed=self.scenario.seed, errors=self._errors)
+            self._camera = WorldCamera(self.world, T, seed=self.scenario.seed, errors=self._errors)
         else:
-            self._camera.move_to(T_base_camera)    # frame k keeps its own noise (a recapture is a new frame)
+            self._camera.move_to(T)    # frame k keeps its own noise (a recapture is a new frame)
         return self._camera
 
     def prepare_grasp(self, tool: str, grasp: Pose) -> str | None:
