@@ -465,9 +465,10 @@ class WorldRig:
         """Rests as it started. Upright starts: its axis within UPRIGHT_TOLERANCE_RAD of where it
         started (the world's tilt, as before). Other starts (lying, inverted): its axis's elevation
         above the table within the same tolerance of the start's, whatever it turned about the
-        vertical or about its own axis (a lying can that rolled a little still lies). A family
-        sphere has no orientation to keep: any way up is the same rest."""
-        if self.spec.shape == "sphere" and self.spec.family:
+        vertical or about its own axis (a lying can that rolled a little still lies). A sphere
+        (the paper's ball too) has no orientation to keep: any way up is the same rest, and a
+        ball set down that rolls a few degrees is placed (its position is still judged)."""
+        if self.spec.shape == "sphere":
             return []
         if self.scenario.upright:
             if final.tilt_rad > UPRIGHT_TOLERANCE_RAD:
