@@ -86,10 +86,11 @@ def test_a_closing_axis_too_wide_for_the_jaws_turns_to_the_narrowest():
     along_long = top_down_quaternion(0.0)           # closing along base x: across 14 cm
     assert width_across(cloud, to_rotation(along_long).as_matrix()[:, 1], [0, 0, -1]) > 0.13
     g = finish_grasp(cloud, along_long, "test")
-    assert g.adjustments == ("narrowest",)
+    # a 5 cm box: the finger tips (25 mm below the TCP) also keep off the table
+    assert g.adjustments == ("narrowest", "tips_above_table")
     assert g.closing_width_m == pytest.approx(0.06, abs=0.004)
     kept = finish_grasp(cloud, top_down_quaternion(np.pi / 2), "test")   # already across the 6 cm side
-    assert kept.adjustments == () and kept.closing_width_m == pytest.approx(0.06, abs=0.004)
+    assert kept.adjustments == ("tips_above_table",) and kept.closing_width_m == pytest.approx(0.06, abs=0.004)
 
 
 def _capture(spec, x=0.28, y=0.0, seed=3):

@@ -58,6 +58,8 @@ ROUND_TOLERANCE_M = 0.0015       # outline points this close to the fitted circl
 ROUND_MIN_SHARE = 0.7            # of the outline on the circle, and ...
 ROUND_MIN_ARC_RAD = math.radians(200)   # ... the arc it covers, for a top to count as round
 ROUND_MIN_RADIUS_M = 0.005
+ROUND_SECTION_MIN_ARC_RAD = math.radians(120)   # a round section across the jaws: the arc seen of it
+ROUND_SECTION_WIDTH_TOL = 0.15                  # its diameter against the width across the jaws
 # The shoulder rule (`body_depth`): the pads go down past a narrow top (a bottle's cap, neck and
 # shoulder cone) to where the object's width across the closing axis stops growing.
 PROFILE_STEP_M = 0.002           # the width profile is sampled every 2 mm along the approach
@@ -137,7 +139,8 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
     """(TCP position (m, base frame), adjustments): the grasp position for orientation q, and the
     rules that moved it: "below_shoulder" (`body_depth`, down past a narrow top), "under_rim"
     (`finger_clear_depth`, up so that the fingers clear a top wider than the body),
-    "tips_above_table" (up so that the finger tips stay off the table)."""
+    "tips_above_table" (up so that the finger tips stay off the table), "at_equator" (down to
+    the centre of a round section across the jaws, `round_section_depth`)."""
     cloud = np.asarray(points_base, dtype=float)
     axes = to_rotation(q_wxyz).as_matrix()          # columns: TCP x, y, z in the base frame
     local = cloud @ axes                            # coordinates along TCP x, y, z
@@ -184,6 +187,13 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
             if wanted > depth + 0.001:
                 depth = wanted
                 adjustments.append("below_shoulder")
+    equator = round_section_depth(local, first_surface, centre_xy)
+    if equator is not None and depth + 0.002 < min(equator, deepest):
+        # a round section across the jaws (a can or bottle lying): pads on its widest line, not
+        # above it, where they meet the surface at an angle and slide up it on the lift (no
+        # lower than the middle, which the centre's fit may overshoot by the noise)
+        depth = min(equator, deepest)
+        adjustments.append("at_equator")
     clear = finger_clear_depth(local, first_surface, centre_xy, depth, jaw)
     if clear < depth - 0.001:
         depth = clear
@@ -201,6 +211,39 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
             adjustments.append("tips_above_table")
     centre_local = np.array([along_pads, centre_xy[1], first_surface + depth])
     return axes @ centre_local, tuple(adjustments)
+
+
+def round_section_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float]) -> float | None:
+    """How far below the first surface the centre of a round section across the closing axis
+    lies (m), or None when the section is not round.
+
+    The points within the pads' strip, in the plane of the closing axis and the approach (TCP y,
+    z), get a circle (Kasa's least squares, once more without the points off it by more than
+    ROUND_TOLERANCE_M); the section is round when ROUND_MIN_SHARE of them lie on it, they cover
+    ROUND_SECTION_MIN_ARC_RAD of it (the camera sees the upper part of a lying can), and its
+    diameter is the section's extent across the jaws within ROUND_SECTION_WIDTH_TOL. A box's or
+    an upright cylinder's section is a rectangle and fits no such circle."""
+    strip = np.abs(local[:, 0] - centre_xy[0]) <= PAD_HALF_WIDTH_M
+    if strip.sum() < 4 * _MIN_BAND_POINTS:
+        return None
+    yz = local[strip][:, 1:3]
+    width_m = float(np.percentile(yz[:, 0], _HIGH) - np.percentile(yz[:, 0], _LOW))
+    use = np.ones(len(yz), dtype=bool)
+    for _ in range(2):
+        A = np.c_[2 * yz[use], np.ones(use.sum())]
+        b = (yz[use] ** 2).sum(axis=1)
+        (cy, cz, c), *_ = np.linalg.lstsq(A, b, rcond=None)
+        r = float(np.sqrt(max(c + cy * cy + cz * cz, 0.0)))
+        use = np.abs(np.hypot(yz[:, 0] - cy, yz[:, 1] - cz) - r) <= ROUND_TOLERANCE_M
+        if use.sum() < 4 * _MIN_BAND_POINTS:
+            return None
+    if use.mean() < ROUND_MIN_SHARE or abs(2 * r - width_m) > ROUND_SECTION_WIDTH_TOL * width_m:
+        return None
+    angles = np.sort(np.arctan2(yz[use, 1] - cz, yz[use, 0] - cy))
+    gaps = np.diff(np.r_[angles, angles[0] + 2 * np.pi])
+    if 2 * np.pi - gaps.max() < ROUND_SECTION_MIN_ARC_RAD:
+        return None
+    return float(cz - first_surface)
 
 
 def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float], depth: float,

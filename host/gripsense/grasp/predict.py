@@ -41,7 +41,8 @@ class GraspPrediction:
                                             # (a bottle's neck and shoulder) to its body; "under_rim": the
                                             # pads moved up to a top wider than the body (a cup's rim) so
                                             # the fingers above them clear it; "tips_above_table": up
-                                            # so the finger tips stay off the table (a low object)
+                                            # so the finger tips stay off the table (a low object);
+                                            # "at_equator": down to a round section's centre (lying can)
 
     def to_dict(self) -> dict:
         return {"quaternion": [float(v) for v in self.quaternion_wxyz],

@@ -158,6 +158,26 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
     raise first_error
 
 
+def _reachable_retreat(place_pose: Pose, retreat_m: float, place_step, tcp, cell, notes: list[str]) -> Pose:
+    """The longest retreat, from `retreat_m` down to the cell's in 1 cm steps, that the arm
+    reaches along a checked line from the place: a tall object under a place near the edge
+    of the reach keeps part of the clearance rather than the plan failing."""
+    m = cell.motion
+    lengths = list(np.arange(retreat_m, m.retreat_offset_m, -0.01)) + [m.retreat_offset_m]
+    for length in lengths:
+        pose = place_pose.translated(-place_pose.axis(2) * float(length))
+        try:
+            _check_pose("retreat", pose, tcp, cell)
+            _check_line("retreat", place_step.pose, pose, place_step.joints_rad, tcp, cell)
+        except PlanError:
+            continue
+        if length < retreat_m - 1e-9:
+            notes.append(f"retreat shortened to {length * 1000:.0f} mm (the arm does not reach "
+                         f"{retreat_m * 1000:.0f} mm above this place): the fingers may not clear the object's top")
+        return pose
+    return place_pose.translated(-place_pose.axis(2) * m.retreat_offset_m)   # refused by the caller's check
+
+
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
                     object_base_z_m: float = 0.0, start_joints_rad=None,
                     object_top_z_m: float | None = None) -> PickPlan:
@@ -235,6 +255,8 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     steps = [PlanStep("initial", initial, initial_q, "joint", 0.0)]
     checked = 1
     for name, pose, motion, speed in sequence:
+        if name == "retreat" and retreat_m > m.retreat_offset_m:
+            pose = _reachable_retreat(place_pose, retreat_m, steps[-1], tcp, cell, notes)
         _check_pose(name, pose, tcp, cell)
         q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
         checked += n

@@ -168,28 +168,44 @@ def _record_capture(result: PickResult, rig, T_base_camera, tm) -> None:
                             "mask_px": int(tm.mask.sum()), "cut_by_edge": bool(tm.cut_by_edge)})
 
 
+RECAPTURE_PARTIAL = (1.0, 0.75, 0.5)
+
+
 def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
     """Slide the camera over the target's hidden part (same height and orientation), capture again.
 
-    Returns (T_base_camera, frame) of the new capture. A pose outside the workspace or out of
-    reach ends the pick with the reason, before anything moves."""
+    Returns (T_base_camera, frame) of the new capture. Where the whole slide is outside the
+    workspace or out of reach, the longest part of it that is not (RECAPTURE_PARTIAL); where none
+    is, the pick ends with the reason, before anything moves."""
     from gripsense.arm import kinematics
     from gripsense.arm.errors import UnsafeMotionError
     from gripsense.camera.mount import camera_pose
     from gripsense.pipeline.recapture import recapture_view
 
     view = recapture_view(frame, mask, T_base_camera)
-    shift = view.shift_m
-    target = rig.arm.get_pose().translated(shift)       # the flange and the camera slide by the same vector
-    where = (f"{np.linalg.norm(shift) * 1000:.0f} mm (by {', '.join(f'{v * 1000:+.0f}' for v in shift[:2])} mm in x, y) "
-             f"to look at ({', '.join(f'{v:.3f}' for v in view.aim_base_m[:2])}) m")
-    try:
-        rig.arm.check_line(target)
-        kinematics.inverse_kinematics(target, rig.arm.tool.tcp_pose(), seed_rad=rig.arm.get_joints())
-    except (UnsafeMotionError, kinematics.UnreachableError) as exc:
-        raise UnsafeMotionError(f"the target is cut by the image edge and the camera cannot move {where} "
-                                f"to see all of it: {exc}") from None
-    progress(f"the target is cut by the image edge: moving the camera {where} for capture {capture_number}")
+
+    def where(shift):
+        return (f"{np.linalg.norm(shift) * 1000:.0f} mm (by {', '.join(f'{v * 1000:+.0f}' for v in shift[:2])} mm "
+                f"in x, y) to look at ({', '.join(f'{v:.3f}' for v in view.aim_base_m[:2])}) m")
+
+    # The whole slide, or as much of it as the arm reaches (RECAPTURE_PARTIAL): a long object
+    # near the reach's edge is seen better from part of the way than not at all; the next
+    # capture says whether it is still cut.
+    first_error = None
+    for part in RECAPTURE_PARTIAL:
+        shift = view.shift_m * part
+        target = rig.arm.get_pose().translated(shift)       # the flange and the camera slide by the same vector
+        try:
+            rig.arm.check_line(target)
+            kinematics.inverse_kinematics(target, rig.arm.tool.tcp_pose(), seed_rad=rig.arm.get_joints())
+            break
+        except (UnsafeMotionError, kinematics.UnreachableError) as exc:
+            first_error = first_error or exc
+    else:
+        raise UnsafeMotionError(f"the target is cut by the image edge and the camera cannot move "
+                                f"{where(view.shift_m)} to see all of it: {first_error}") from None
+    part_note = "" if part == 1.0 else f" ({part:.0%} of the {np.linalg.norm(view.shift_m) * 1000:.0f} mm it needs: the arm reaches no further)"
+    progress(f"the target is cut by the image edge: moving the camera {where(shift)}{part_note} for capture {capture_number}")
     rig.arm.move_linear(target)
     T_new = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
     return T_new, rig.camera(T_new).capture()
