@@ -11,6 +11,8 @@ shoulder cone) the TCP goes deeper, until the pads' upper edge is below where th
 the closing axis stops growing (`body_depth`): pads on a cone slide up it when the arm lifts.
 It goes no deeper than the palm allows (`JawGeometry.max_depth_m`) nor below the object's middle,
 nor so deep that the finger tips come within `JawGeometry.tip_clearance_m` of the table.
+Across a round section (a can or bottle lying) it goes down to the section's centre
+(`round_section_depth`): pads above the widest line meet the surface at an angle and slide up it.
 Over a top wider than the body below it (a paper cup's rim and rolled lip over its tapered wall)
 it goes up instead, until the fingers above the pads clear it (`finger_clear_depth`): the finger
 face stands the pad's thickness behind the pad's, so a rim more than that wider than what the pads
