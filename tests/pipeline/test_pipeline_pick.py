@@ -139,3 +139,14 @@ def test_a_target_in_view_is_captured_once():
     r = run_pick(PickOptions(sim=True, object="box", seed=2, quiet=True))
     assert r.success and len(r.captures) == 1 and not r.captures[0]["cut_by_edge"]
     assert "recapture" not in r.timings_s
+
+
+def test_a_cut_target_is_seen_from_part_of_the_way_when_the_whole_slide_is_out_of_reach():
+    # family seed 42: a 28 cm bottle lying near the pick area's edge; the camera cannot slide the
+    # 127 mm over its hidden end (the arm's reach) but half of it brings the whole bottle in view
+    r = run_pick(PickOptions(sim=True, object="family", seed=42, quiet=True))
+    first, last = r.captures[0], r.captures[-1]
+    assert first["cut_by_edge"] and not last["cut_by_edge"] and len(r.captures) == 2
+    moved = float(np.linalg.norm(np.subtract(last["camera_position_m"], first["camera_position_m"])))
+    assert 0.05 < moved < 0.10                       # 50 % of the 127 mm asked for
+    assert r.tool == "parallel" and r.grasp_pose is not None

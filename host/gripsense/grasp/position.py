@@ -230,20 +230,13 @@ def round_section_depth(local: np.ndarray, first_surface: float, centre_xy: tupl
         return None
     yz = local[strip][:, 1:3]
     width_m = float(np.percentile(yz[:, 0], _HIGH) - np.percentile(yz[:, 0], _LOW))
-    use = np.ones(len(yz), dtype=bool)
-    for _ in range(2):
-        A = np.c_[2 * yz[use], np.ones(use.sum())]
-        b = (yz[use] ** 2).sum(axis=1)
-        (cy, cz, c), *_ = np.linalg.lstsq(A, b, rcond=None)
-        r = float(np.sqrt(max(c + cy * cy + cz * cz, 0.0)))
-        use = np.abs(np.hypot(yz[:, 0] - cy, yz[:, 1] - cz) - r) <= ROUND_TOLERANCE_M
-        if use.sum() < 4 * _MIN_BAND_POINTS:
-            return None
+    fit = _circle_fit(yz, 4 * _MIN_BAND_POINTS)
+    if fit is None:
+        return None
+    cy, cz, r, use = fit
     if use.mean() < ROUND_MIN_SHARE or abs(2 * r - width_m) > ROUND_SECTION_WIDTH_TOL * width_m:
         return None
-    angles = np.sort(np.arctan2(yz[use, 1] - cz, yz[use, 0] - cy))
-    gaps = np.diff(np.r_[angles, angles[0] + 2 * np.pi])
-    if 2 * np.pi - gaps.max() < ROUND_SECTION_MIN_ARC_RAD:
+    if _arc_covered(yz[use], cy, cz) < ROUND_SECTION_MIN_ARC_RAD:
         return None
     return float(cz - first_surface)
 
@@ -255,9 +248,9 @@ def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple
     the first surface) is wider across the closing axis than what the pads meet below it, by more
     than the pads' setback (`JawGeometry.pad_setback_m` less FINGER_MARGIN_M); then half the pad's
     height less RIM_OVER_M, the pads' upper edge just above the first surface, so they meet the
-    rim and nothing is above them. Half-widths about the grasp's centre within the pads' strip, as in `body_depth`. Two
-    zones rather than a search along the depth: the top band's own noise would otherwise count
-    as body just under it."""
+    rim and nothing is above them. Half-widths about the grasp's centre within the pads' strip, as
+    in `body_depth`. Two zones rather than a search along the depth: the top band's own noise
+    would otherwise count as body just under it."""
     half_pad = 0.5 * jaw.pad_height_m
     if depth <= half_pad - RIM_OVER_M:
         return depth
@@ -328,23 +321,37 @@ def _round_centre(xy: np.ndarray) -> np.ndarray | None:
     outline = xy[inside <= OUTLINE_M]
     if len(outline) < _MIN_BAND_POINTS:
         return None
-    use = np.ones(len(outline), dtype=bool)
-    for _ in range(2):
-        A = np.c_[2 * outline[use], np.ones(use.sum())]
-        b = (outline[use] ** 2).sum(axis=1)
-        (cx, cy, c), *_ = np.linalg.lstsq(A, b, rcond=None)
-        r = float(np.sqrt(max(c + cx * cx + cy * cy, 0.0)))
-        resid = np.abs(np.hypot(outline[:, 0] - cx, outline[:, 1] - cy) - r)
-        use = resid <= ROUND_TOLERANCE_M
-        if use.sum() < _MIN_BAND_POINTS:
-            return None
+    fit = _circle_fit(outline, _MIN_BAND_POINTS)
+    if fit is None:
+        return None
+    cx, cy, r, use = fit
     if use.mean() < ROUND_MIN_SHARE or r < ROUND_MIN_RADIUS_M:
         return None
-    angles = np.sort(np.arctan2(outline[use, 1] - cy, outline[use, 0] - cx))
-    gaps = np.diff(np.r_[angles, angles[0] + 2 * np.pi])
-    if 2 * np.pi - gaps.max() < ROUND_MIN_ARC_RAD:
+    if _arc_covered(outline[use], cx, cy) < ROUND_MIN_ARC_RAD:
         return None
     return np.array([cx, cy])
+
+
+def _circle_fit(pts: np.ndarray, min_points: int):
+    """(cx, cy, r, on_circle) of the circle through 2-D `pts` (Kasa's linear least squares, once
+    more without the points more than ROUND_TOLERANCE_M off it), or None when fewer than
+    `min_points` stay on it."""
+    use = np.ones(len(pts), dtype=bool)
+    for _ in range(2):
+        A = np.c_[2 * pts[use], np.ones(use.sum())]
+        b = (pts[use] ** 2).sum(axis=1)
+        (cx, cy, c), *_ = np.linalg.lstsq(A, b, rcond=None)
+        r = float(np.sqrt(max(c + cx * cx + cy * cy, 0.0)))
+        use = np.abs(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r) <= ROUND_TOLERANCE_M
+        if use.sum() < min_points:
+            return None
+    return float(cx), float(cy), r, use
+
+
+def _arc_covered(pts: np.ndarray, cx: float, cy: float) -> float:
+    """The arc (rad) of the circle about (cx, cy) that `pts` cover: 2 pi less the largest gap."""
+    angles = np.sort(np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx))
+    return float(2 * np.pi - np.diff(np.r_[angles, angles[0] + 2 * np.pi]).max())
 
 
 def align_to_top(q_wxyz: np.ndarray, top: TopFace | None) -> tuple[np.ndarray, bool]:
