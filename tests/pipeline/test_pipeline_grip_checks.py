@@ -55,6 +55,7 @@ def test_a_centred_bottle_loads_both_jaws_and_needs_no_regrip():
             def wait(self, s):
                 self.t += s
                 board.advance(s)
+                link.heartbeat()          # answered after every frame queued before it (SimClock.sync)
         session = GripperSession(link, Clock())
         assert session.close_until_contact()
         assert session.regrips == 0

@@ -1,4 +1,4 @@
-"""The simulated pick on the MuJoCo world (`gripsense pick --sim --physics mujoco`): one `gripsense.world.World` with the Lite 6, its camera and the Python board in the loop.
+"""The simulated pick on the MuJoCo world (`gripsense pick --sim`, the default `--physics mujoco`): one `gripsense.world.World` with the Lite 6, its camera and the board in the loop.
 
 `WorldRig` has the interface `pipeline.pick.run_pick` uses of `rig.SimRig` (camera, arm, link,
 board, clock, prepare_grasp, before/after_step, seal_poll, before_release, outcome), backed by
