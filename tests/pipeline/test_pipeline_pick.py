@@ -150,3 +150,17 @@ def test_a_cut_target_is_seen_from_part_of_the_way_when_the_whole_slide_is_out_o
     moved = float(np.linalg.norm(np.subtract(last["camera_position_m"], first["camera_position_m"])))
     assert 0.05 < moved < 0.10                       # 50 % of the 127 mm asked for
     assert r.tool == "parallel" and r.grasp_pose is not None
+
+
+def test_ctrl_c_during_a_pick_writes_the_run_folder_with_the_reason(tmp_path):
+    # a real SIGINT once the rig is up (before the capture): the arm is stopped, the run folder
+    # holds what the pick had, and the interrupt still reaches the caller (exit 130 in the CLI)
+    import json
+    import signal
+    run = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run_pick(PickOptions(sim=True, object="box", seed=2, quiet=True, run_dir=str(run)),
+                 on_rig=lambda rig: signal.raise_signal(signal.SIGINT))
+    report = json.loads((run / "report.json").read_text())
+    assert report["success"] is False and "interrupted" in report["failure_reason"]
+    assert report["outcome"]["scenario"]["object"] == "box"

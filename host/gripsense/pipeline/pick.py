@@ -66,6 +66,7 @@ def run_pick(opts: PickOptions, on_rig=None, scenario=None) -> PickResult:
     result = PickResult(success=False, object=opts.object if opts.sim else "unknown", seed=opts.seed if opts.sim else None)
     perception: Perception | None = None
     rig = None
+    interrupted: KeyboardInterrupt | None = None
     t_start = time.perf_counter()
     with ExitStack() as stack:
         try:
@@ -91,17 +92,21 @@ def run_pick(opts: PickOptions, on_rig=None, scenario=None) -> PickResult:
             result.failure_reason = str(exc)
             progress(f"stopped: {exc}")
             _stop_safely(rig, progress)
-        except KeyboardInterrupt:
-            result.failure_reason = "interrupted by the user"
+        except KeyboardInterrupt as exc:
+            result.failure_reason = "interrupted by the user (Ctrl-C)"
+            progress("interrupted: stopping the arm")
             _stop_safely(rig, progress)
-            raise
+            interrupted = exc
         finally:
             if rig is not None and rig.simulated:
                 result.outcome.update(rig.outcome())
             result.timings_s["total"] = time.perf_counter() - t_start
     if opts.run_dir:
+        # written on Ctrl-C too: what the pick saw and did up to the interrupt, with the reason
         from gripsense.pipeline.report import write_run
         result.run_dir = str(write_run(Path(opts.run_dir), result, perception, progress, getattr(rig, "session", None)))
+    if interrupted is not None:
+        raise interrupted
     return result
 
 
