@@ -317,6 +317,9 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
     for key in ("hand_eye", "fsr", "servo"):
         text = s.text(key)
         paths[key] = (base / text) if text else None
+        if paths[key] is not None and paths[key].is_dir():
+            raise ConfigError(f"{s.where(key)}: {paths[key]} is a directory, not a calibration file; "
+                              f"give the file's path (relative to the cell file) or leave {key} empty")
     calibration = CalibrationFiles(**paths)
 
     s = sec("thresholds")
@@ -337,16 +340,34 @@ def load_cell(path: str | Path | None = None) -> CellConfig:
                           base_dir=Path(str(resources.files("gripsense").joinpath("data"))))
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"{p}: cell file not found; copy gripsense/data/cell.example.toml "
                           "(`gripsense config example > cell.toml`) and edit it") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{p}: is a directory, not a cell file; give the path of a .toml cell file") from None
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read the cell file ({exc.strerror})") from None
+    if b"\x00" in raw:
+        raise ConfigError(f"{p}: binary content, not a TOML cell file; "
+                          "give a text cell file (`gripsense config example > cell.toml`)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not valid UTF-8 (byte {exc.start}); save the cell file as UTF-8 text") from None
+    if not text.strip():
+        raise ConfigError(f"{p}: the cell file is empty; fill it in from the example "
+                          "(`gripsense config example > cell.toml`) or leave out --cell to use the example")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc})") from None
+        raise ConfigError(f"{p}: not valid TOML ({' '.join(str(exc).split())}); fix the syntax at that line") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: nested too deeply to parse (arrays or tables inside one another); "
+                          "flatten the nesting, a cell file needs at most two levels") from None
+    if not data:
+        raise ConfigError(f"{p}: the cell file sets nothing (only comments); fill it in from the example "
+                          "(`gripsense config example > cell.toml`) or leave out --cell to use the example")
     return parse_cell(data, source=str(p), base_dir=p.resolve().parent)
 
 
