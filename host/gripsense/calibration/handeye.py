@@ -73,11 +73,36 @@ def load_hand_eye(path: str | Path) -> np.ndarray:
         T = np.asarray(data["T_flange_camera"], dtype=float)
     except FileNotFoundError:
         raise InputError(f"{p}: hand-eye calibration file not found; run `gripsense calibrate hand-eye solve`") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a directory, not a hand-eye calibration file; give the .json file that "
+                         "`gripsense calibrate hand-eye solve` wrote") from None
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read the hand-eye calibration file ({exc.strerror}); check the path and its permissions") from None
+    except RecursionError:
+        raise InputError(f"{p}: not a hand-eye calibration file (nested too deeply); rerun `gripsense calibrate hand-eye solve`") from None
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{p}: not a hand-eye calibration file ({exc}); rerun `gripsense calibrate hand-eye solve`") from None
-    if T.shape != (4, 4) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
-        raise InputError(f"{p}: T_flange_camera is not a 4x4 rigid transform")
+        why = " ".join(str(exc).split())
+        raise InputError(f"{p}: not a hand-eye calibration file ({why}); rerun `gripsense calibrate hand-eye solve`") from None
+    problem = rigid_transform_problem(T)
+    if problem:
+        raise InputError(f"{p}: T_flange_camera {problem}; rerun `gripsense calibrate hand-eye solve`")
     return T
+
+
+def rigid_transform_problem(T: np.ndarray, tol: float = 1e-6) -> str | None:
+    """Why T is not a 4x4 proper rigid transform (rotation with det +1, bottom row [0 0 0 1]), or None."""
+    if T.shape != (4, 4):
+        return f"is {'x'.join(map(str, T.shape)) or 'a scalar'}, not a 4x4 transform"
+    if not np.all(np.isfinite(T)):
+        return "has non-finite entries, not a 4x4 rigid transform"
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        return f"has bottom row {T[3].tolist()}, not [0, 0, 0, 1]: not a rigid transform"
+    R = T[:3, :3]
+    if not np.allclose(R @ R.T, np.eye(3), atol=tol):
+        return "has a rotation part that is not orthonormal: not a rigid transform"
+    if np.linalg.det(R) < 0.0:
+        return "has a reflection (rotation determinant -1), not a proper rotation: not a rigid transform"
+    return None
 
 
 def _inv(T: np.ndarray) -> np.ndarray:
