@@ -9,6 +9,7 @@ intrinsics.json in the same folder, the format most RealSense tools export.
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,16 @@ def load_frame(path: str | Path) -> Frame:
     if path.suffix == ".png":
         return _load_png_pair(path)
     try:
-        with np.load(path, allow_pickle=False) as z:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise InputError(f"frame file {path} holds one bare array (.npy), not a gripsense frame archive: "
+                             "write frames with `gripsense camera capture --out FILE.npz`")
+        with z:
+            missing = [k for k in ("color_rgb", "depth_m", "intrinsics") if k not in z.files]
+            if missing:
+                held = ", ".join(z.files[:5]) or "nothing"
+                raise InputError(f"frame file {path} is a zip of something else (holds {held}; lacks "
+                                 f"{', '.join(missing)}): write frames with `gripsense camera capture --out FILE.npz`")
             intr = Intrinsics.from_dict(json.loads(str(z["intrinsics"])))
             truth = None
             if "truth_mask" in z:
@@ -63,8 +73,11 @@ def load_frame(path: str | Path) -> Frame:
                                    z["truth_T_base_camera"] if "truth_T_base_camera" in z else None)
             return Frame(z["color_rgb"], z["depth_m"].astype(np.float32), intr,
                          float(z["timestamp_s"]) if "timestamp_s" in z else 0.0, truth)
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
-        raise InputError(f"frame file {path} is unreadable ({type(exc).__name__}: {exc}): "
+    except InputError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        why = " ".join(str(exc).split())
+        raise InputError(f"frame file {path} is unreadable ({type(exc).__name__}: {why}): "
                          "write frames with `gripsense camera capture --out FILE.npz`") from None
 
 
