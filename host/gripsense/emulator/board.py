@@ -26,7 +26,7 @@ from gripsense.protocol.crc import crc16_xmodem
 from gripsense.protocol.framing import encode_frame
 from gripsense.emulator.physics import World
 from gripsense.emulator.sensors import SensorChain
-from gripsense.slip.calibration import FsrCalibration
+from gripsense.slip.calibration import FsrCalibration, table_problem
 from gripsense.slip.grip import GripCore, Reply, SampleResult, pulse_us
 
 FIRMWARE_VERSION = (0, 1, 0)
@@ -121,12 +121,13 @@ class EmulatedBoard:
         if data is None and path and Path(path).exists():
             try:
                 data = json.loads(Path(path).read_text())
-            except (OSError, ValueError) as exc:
-                raise InputError(f"emulator EEPROM file {path} is unreadable ({exc}): delete it to start fresh") from None
+            except (OSError, ValueError, RecursionError) as exc:
+                why = " ".join(str(exc).split()) or type(exc).__name__
+                raise InputError(f"emulator EEPROM file {path} is unreadable ({why}): delete it to start fresh") from None
+            return _eeprom_contents(data, path)
         if data is None:
             return None
-        return dict(data["config"]), [FsrCalibration(tuple(c["adc_counts"]), tuple(c["force_mn"]))
-                                      for c in data["calibration"]]
+        return _eeprom_contents(data, "<memory>")
 
     def _save_eeprom(self) -> None:
         stored = self.core.eeprom
@@ -349,3 +350,35 @@ class EmulatedBoard:
     def advance(self, seconds: float) -> None:
         """Advance simulated time by `seconds` (rounded to whole samples)."""
         self.step(int(round(seconds / DT_S)))
+
+
+def _eeprom_contents(data, path) -> tuple[dict[str, int], list[FsrCalibration]]:
+    """(config, calibration) from an emulator EEPROM image, or an InputError naming what is wrong and the fix."""
+    def bad(why: str) -> InputError:
+        return InputError(f"emulator EEPROM file {path} has the wrong structure ({why}); delete it to start fresh "
+                          "or give a file written by the emulator's config_save")
+    if not isinstance(data, dict) or not isinstance(data.get("config"), dict) or not isinstance(data.get("calibration"), list):
+        raise bad('expected {"config": {...}, "calibration": [...]}')
+    config = data["config"]
+    unknown = sorted(set(config) - set(g.CONFIG_PARAMS))
+    if unknown:
+        raise bad(f"unknown config parameter {unknown[0]!r}")
+    missing = sorted(set(g.CONFIG_PARAMS) - set(config))
+    if missing:
+        raise bad(f"config lacks {missing[0]!r}")
+    for name, value in config.items():
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad(f"config {name} is {value!r}, not an integer")
+    calibration = data["calibration"]
+    if len(calibration) != g.FSR_CHANNELS:
+        raise bad(f"calibration has {len(calibration)} tables, need {g.FSR_CHANNELS}")
+    tables = []
+    for i, c in enumerate(calibration):
+        if not isinstance(c, dict) or not all(isinstance(c.get(k), list) and all(
+                isinstance(x, int) and not isinstance(x, bool) for x in c[k]) for k in ("adc_counts", "force_mn")):
+            raise bad(f"calibration[{i}] needs integer lists adc_counts and force_mn")
+        problem = table_problem(c["adc_counts"], c["force_mn"])
+        if problem is not None:
+            raise bad(f"calibration[{i}]: {problem[1]}")
+        tables.append(FsrCalibration(tuple(c["adc_counts"]), tuple(c["force_mn"])))
+    return dict(config), tables
