@@ -50,11 +50,13 @@ def _info(args) -> int:
 
 def _record(args) -> int:
     from gripsense.errors import InputError
-    from gripsense.protocol.link import GripperLink
+    from gripsense.protocol.link import GripperLink, check_telemetry_rate
     from gripsense.slip.analyze import write_trace
     from gripsense.slip.record import record
     if not 0 < args.seconds <= 3600:
         raise InputError(f"--seconds {args.seconds} must lie in (0, 3600]")
+    if args.telemetry_hz:
+        check_telemetry_rate(args.telemetry_hz, "--telemetry-hz")
     with GripperLink.open(args.port, args.baud) as link:
         trace = record(link, args.seconds, args.telemetry_hz or None)
     write_trace(args.output, trace)

@@ -329,6 +329,8 @@ class GripperLink:
         p = _param(name)
         if isinstance(value, bool) or not isinstance(value, int) or not p.min <= value <= p.max:
             raise ConfigError(f"config {name}={value!r} is outside [{p.min}, {p.max}]: {p.doc}")
+        if name == "telemetry_rate_hz":
+            check_telemetry_rate(value, "config telemetry_rate_hz")
         self.request("config_set", param=p.id, value=value)
 
     def config_save(self) -> None:
@@ -369,6 +371,24 @@ class GripperLink:
     def firmware_stats(self) -> dict:
         """The firmware's own receive/transmit counters."""
         return self.request("link_stats_get").fields
+
+
+BOARD_SAMPLE_RATE_HZ = 1000   # firmware/core/gs_config.h GS_SAMPLE_RATE_HZ: telemetry every 1000 / rate samples
+
+
+def allowed_telemetry_rates() -> list[int]:
+    """The telemetry rates the firmware accepts: 0 (off) and every divisor of the 1000 Hz sample rate."""
+    spec = g.CONFIG_PARAMS["telemetry_rate_hz"]
+    return [r for r in range(spec.min, spec.max + 1) if r == 0 or BOARD_SAMPLE_RATE_HZ % r == 0]
+
+
+def check_telemetry_rate(value, what: str = "telemetry rate") -> int:
+    """`value` if the firmware accepts it as telemetry_rate_hz (gs_config.c), else a ConfigError naming the allowed rates."""
+    if isinstance(value, bool) or not isinstance(value, int) or value not in allowed_telemetry_rates():
+        rates = ", ".join(str(r) for r in allowed_telemetry_rates())
+        raise ConfigError(f"{what} {value!r} Hz is not allowed: the board sends telemetry every 1000/rate samples, "
+                          f"so use 0 (off) or a divisor of {BOARD_SAMPLE_RATE_HZ}: {rates}")
+    return value
 
 
 def _param(name: str):
