@@ -31,11 +31,15 @@ def test_rpy_round_trip_any_orientation(rpy, pitch):
 
 def test_quaternion_wxyz_order_and_normalisation():
     # 90 deg about z: w = x = cos/sin(45 deg) in (w, x, y, z) order.
-    p = Pose.from_quaternion_wxyz([0, 0, 0], [2 * np.cos(np.pi / 4), 0, 0, 2 * np.sin(np.pi / 4)])
+    # A norm within 1e-3 of 1 (rounded input) is renormalised; farther is refused (issue 13 section 5).
+    p = Pose.from_quaternion_wxyz([0, 0, 0], [1.0005 * np.cos(np.pi / 4), 0, 0, 1.0005 * np.sin(np.pi / 4)])
     np.testing.assert_allclose(p.rotation.apply([1, 0, 0]), [0, 1, 0], atol=1e-12)
     np.testing.assert_allclose(p.quaternion_wxyz(), [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], atol=1e-12)
     with pytest.raises(InputError, match="zero quaternion"):
         Pose.from_quaternion_wxyz([0, 0, 0], [0, 0, 0, 0])
+    for scale in (2.0, 5.0, 2e-9, 1.0011):
+        with pytest.raises(InputError, match="not 1 .*unit quaternion"):
+            Pose.from_quaternion_wxyz([0, 0, 0], [scale * np.cos(np.pi / 4), 0, 0, scale * np.sin(np.pi / 4)])
 
 
 def test_pose_algebra():

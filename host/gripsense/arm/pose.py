@@ -12,6 +12,7 @@ from gripsense.errors import InputError
 # The SDK's roll/pitch/yaw are fixed-axis X, Y, Z: R = Rz(yaw) Ry(pitch) Rx(roll). In scipy that
 # is the extrinsic sequence "xyz" (lower case).
 _XARM_EULER = "xyz"
+QUATERNION_NORM_TOL = 1e-3   # |norm - 1| allowed for a quaternion read from a file, config or the CLI
 
 
 def _finite_vector(values, n: int, what: str) -> np.ndarray:
@@ -53,11 +54,18 @@ class Pose:
 
     @classmethod
     def from_quaternion_wxyz(cls, position_m, quaternion_wxyz) -> "Pose":
-        """From a position in metres and a unit quaternion (w, x, y, z), the grasp network's order."""
+        """From a position in metres and a unit quaternion (w, x, y, z), the grasp network's order.
+
+        The norm must be within QUATERNION_NORM_TOL of 1 (rounding is renormalised away); anything
+        farther is refused rather than silently normalised, since it means a wrong value or order.
+        """
         q = _finite_vector(quaternion_wxyz, 4, "quaternion (w, x, y, z)")
         norm = np.linalg.norm(q)
         if norm < 1e-9:
             raise InputError(f"quaternion (w, x, y, z): zero quaternion {quaternion_wxyz!r} is no rotation")
+        if abs(norm - 1.0) > QUATERNION_NORM_TOL:
+            raise InputError(f"quaternion (w, x, y, z) {[float(v) for v in q]} has norm {norm:.6g}, not 1 "
+                             f"(within {QUATERNION_NORM_TOL:g}): give a unit quaternion")
         return cls(position_m, Rotation.from_quat(q[[1, 2, 3, 0]] / norm))
 
     @classmethod

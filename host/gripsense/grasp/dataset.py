@@ -135,6 +135,16 @@ class GraspDataset:
         if meta.get("format") != FORMAT or meta.get("version") != FORMAT_VERSION:
             raise InputError(f"grasp dataset {path}: format {meta.get('format')} v{meta.get('version')}, "
                              f"this gripsense reads {FORMAT} v{FORMAT_VERSION}")
+        from gripsense.arm.pose import QUATERNION_NORM_TOL
+        q = np.asarray(arrays["quaternion"], dtype=float)
+        if q.ndim != 2 or q.shape[1] != 4:
+            raise InputError(f"grasp dataset {path}: quaternion must be (M, 4) [w, x, y, z], got {q.shape}; "
+                             "regenerate it with `gripsense dataset synth-grasp`")
+        off = np.abs(np.linalg.norm(q, axis=1) - 1.0)
+        if len(q) and not np.all(off <= QUATERNION_NORM_TOL):
+            i = int(np.argmax(np.where(np.isfinite(off), off, np.inf)))
+            raise InputError(f"grasp dataset {path}: quaternion row {i} has norm {np.linalg.norm(q[i]):.6g}, not 1 "
+                             f"(within {QUATERNION_NORM_TOL:g}); regenerate it with `gripsense dataset synth-grasp`")
         return cls(**arrays, meta=meta)
 
     def augment(self, angles_deg=AUGMENT_ANGLES_DEG) -> "GraspDataset":
