@@ -18,6 +18,63 @@ class CodecError(ValueError):
     """Fields that cannot be encoded, or a payload that does not decode."""
 
 
+class FlagValue(int):
+    """A decoded flags field (e.g. identify_response.build_options): the wire integer, naming its bits.
+
+    Not an IntFlag member on purpose: IntFlag creates and caches a pseudo-member for every new
+    combination of bits, so decoding frames with ever new values (unknown bits, corrupted frames)
+    grows memory without bound. This is a plain int (comparisons, bit operations, JSON) that also
+    answers `Flag.MEMBER in value` or `"member" in value`, iterates over its known members and lists
+    their lower-case `names`; unknown bits are kept in the number.
+    """
+
+    __slots__ = ()
+    flag_type: type[enum.IntFlag]
+
+    def __contains__(self, member: object) -> bool:
+        if isinstance(member, str):
+            m = self.flag_type.__members__.get(member.upper())
+            return m is not None and int(m) != 0 and (int(self) & int(m)) == int(m)
+        if isinstance(member, int) and not isinstance(member, bool):
+            return int(member) != 0 and (int(self) & int(member)) == int(member)
+        return False
+
+    def __iter__(self):
+        return (m for m in self.flag_type.__members__.values() if int(m) and (int(self) & int(m)) == int(m))
+
+    @property
+    def names(self) -> list[str]:
+        """Lower-case names of the known bits that are set, in declaration order."""
+        return [m.name.lower() for m in self]
+
+    @property
+    def unknown_bits(self) -> int:
+        known = 0
+        for m in self.flag_type.__members__.values():
+            known |= int(m)
+        return int(self) & ~known
+
+    def __repr__(self) -> str:
+        parts = [f"{self.flag_type.__name__}.{m.name}" for m in self]
+        if self.unknown_bits:
+            parts.append(hex(self.unknown_bits))
+        return f"<{'|'.join(parts) or self.flag_type.__name__ + '(0)'}: {int(self)}>"
+
+    __str__ = int.__repr__
+
+
+_FLAG_CLASSES: dict[type, type[FlagValue]] = {}
+
+
+def flag_value(flag_type: type[enum.IntFlag], value: int) -> FlagValue:
+    """`value` as a FlagValue of `flag_type` (one small class per flag type, no per-value cache)."""
+    cls = _FLAG_CLASSES.get(flag_type)
+    if cls is None:
+        cls = _FLAG_CLASSES[flag_type] = type(flag_type.__name__ + "Value", (FlagValue,),
+                                              {"__slots__": (), "flag_type": flag_type})
+    return cls(value)
+
+
 @dataclass
 class Message:
     """A decoded message: its name, the header's seq and flags, and its field values."""
@@ -107,7 +164,9 @@ def decode_payload(spec: MessageSpec, payload: bytes) -> dict[str, Any]:
             i += f.count
         else:
             v = flat[i]
-            if f.enum is not None:
+            if f.enum is not None and issubclass(f.enum, enum.Flag):
+                v = flag_value(f.enum, v)
+            elif f.enum is not None:
                 try:
                     v = f.enum(v)
                 except ValueError:
@@ -121,7 +180,9 @@ def fields_to_json(fields: dict[str, Any]) -> dict[str, Any]:
     """Fields with enums as their names (flags as lists of names), for people and JSON output."""
     out: dict[str, Any] = {}
     for k, v in fields.items():
-        if isinstance(v, enum.IntFlag):
+        if isinstance(v, FlagValue):
+            out[k] = v.names
+        elif isinstance(v, enum.IntFlag):
             out[k] = [m.name.lower() for m in type(v) if m in v]
         elif isinstance(v, enum.IntEnum):
             out[k] = v.name.lower()
