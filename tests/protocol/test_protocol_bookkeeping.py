@@ -51,3 +51,37 @@ def test_decoded_build_options_keep_the_interface_callers_use():
     assert json.loads(json.dumps(item.message.fields))["build_options"] == opts
     # and it encodes back to the same frame
     assert encode_frame("identify_response", item.message.fields, 1, int(g.FrameFlag.REPLY)) == _identify_frame(opts)
+
+
+def test_frames_with_reserved_flag_bits_are_rejected_and_counted():
+    d = FrameDecoder()
+    good = encode_frame("heartbeat", {}, 7, int(g.FrameFlag.RETRANSMIT))
+    reserved = [encode_frame("heartbeat", {}, 7, 1 << bit) for bit in range(2, 8)] \
+        + [encode_frame("ack", {}, 9, int(g.FrameFlag.REPLY) | 0x80)]
+    out = d.feed(good + b"".join(reserved) + good)
+    assert [type(x).__name__ for x in out] == ["DecodedFrame"] + ["FrameError"] * 7 + ["DecodedFrame"]
+    assert all(x.kind == "bad_flags" for x in out[1:-1])  # CRC, COBS and length are all valid
+    assert d.stats.bad_flags == 7 and d.stats.errors == 7 and d.stats.frames_ok == 2 and d.stats.bad_crc == 0
+
+
+def test_the_link_does_not_take_a_reply_with_reserved_flags():
+    from scripted_peer import FirmwareScript, ScriptedLoop, reply_frame
+    from gripsense.protocol.link import GripperLink
+
+    sent = []
+
+    class Corrupting(FirmwareScript):
+        def __call__(self, request):
+            frames = super().__call__(request)
+            if request.name == "heartbeat" and not sent:
+                sent.append(1)  # first try: the reply's flags byte took a hit the CRC did not catch
+                return [encode_frame("ack", {}, request.seq, int(g.FrameFlag.REPLY) | 0x40)]
+            return frames
+
+    with GripperLink(ScriptedLoop(Corrupting()), timeout_s=0.05) as link:
+        link.port.inject(encode_frame("log", {"level": 1, "text": "bad"}, 3, 0x20))
+        link.port.inject(encode_frame("log", {"level": 1, "text": "ok"}, 4, 0))
+        assert link.messages.get(timeout=1)["text"] == "ok"
+        link.heartbeat()
+        s = link.stats
+        assert s.bad_flags == 2 and s.retransmitted == 1 and s.duplicate_replies == 0

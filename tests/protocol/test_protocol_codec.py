@@ -28,7 +28,7 @@ def messages(draw):
 @given(messages())
 def test_every_message_round_trips(case):
     spec, fields, seq, flags = case
-    [item] = FrameDecoder().feed(encode_frame(spec.name, fields, seq, flags))
+    [item] = FrameDecoder(accept_reserved_flags=True).feed(encode_frame(spec.name, fields, seq, flags))
     assert isinstance(item, DecodedFrame)
     assert (item.message.name, item.message.seq, item.message.flags) == (spec.name, seq, flags)
     assert item.message.fields == fields

@@ -34,7 +34,7 @@ def test_arbitrary_bytes_never_raise(data, chunk):
 @given(st.binary(max_size=500), st.lists(st.sampled_from(FRAMES), min_size=1, max_size=5), st.integers(1, 50))
 def test_frames_after_garbage_and_a_delimiter_are_all_recovered(garbage, frames, chunk):
     stream = garbage + b"\x00" + b"".join(f for _, f in frames)
-    d = FrameDecoder()
+    d = FrameDecoder(accept_reserved_flags=True)  # the boundary vectors set every flag bit
     out = []
     for i in range(0, len(stream), chunk):
         out += d.feed(stream[i:i + chunk])

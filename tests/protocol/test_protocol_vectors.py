@@ -37,7 +37,7 @@ def test_vector_encodes_exactly(v):
 def test_vector_decodes_exactly(v):
     frame = bytes.fromhex(v["frame_hex"])
     assert frame.endswith(b"\x00") and frame.count(0) == 1
-    [item] = FrameDecoder().feed(frame)
+    [item] = FrameDecoder(accept_reserved_flags=True).feed(frame)  # the layout, at flags 255 too
     assert isinstance(item, DecodedFrame)
     m = item.message
     assert (m.name, m.seq, m.flags) == (v["message"], v["seq"], v["flags"])

@@ -15,6 +15,8 @@ from gripsense.protocol.codec import CodecError, Message, decode_payload, encode
 from gripsense.protocol.crc import crc16_xmodem
 
 DELIMITER = b"\x00"
+# Header flag bits that have a meaning; the others are reserved and always 0 (protocol/README.md).
+KNOWN_FLAGS = int(g.FrameFlag.REPLY | g.FrameFlag.RETRANSMIT)
 
 
 def encode_frame(name: str, fields: dict, seq: int = 0, flags: int = 0) -> bytes:
@@ -47,13 +49,15 @@ class FrameStats:
     truncated: int = 0
     unknown_id: int = 0
     bad_length: int = 0
+    bad_flags: int = 0      # a reserved header flag bit was set: rejected like a bad CRC
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @property
     def errors(self) -> int:
-        return self.bad_crc + self.bad_cobs + self.oversize + self.truncated + self.unknown_id + self.bad_length
+        return self.bad_crc + self.bad_cobs + self.oversize + self.truncated + self.unknown_id + self.bad_length \
+            + self.bad_flags
 
 
 @dataclass
@@ -65,7 +69,10 @@ class DecodedFrame:
 class FrameDecoder:
     """Incremental receiver: feed() it bytes, get decoded frames and errors in stream order."""
 
-    def __init__(self):
+    def __init__(self, *, accept_reserved_flags: bool = False):
+        """accept_reserved_flags decodes frames whose reserved flag bits are set (tools that inspect
+        the codec's layout, e.g. the golden vectors at flags 255); a receiver rejects them."""
+        self.accept_reserved_flags = accept_reserved_flags
         self.stats = FrameStats()
         self._buf = bytearray()
         self._start = 0          # stream offset of the first byte in _buf
@@ -127,6 +134,10 @@ class FrameDecoder:
             self.stats.bad_crc += 1
             return FrameError(offset, "bad_crc")
         msg_id, seq, flags = body[0], body[1], body[2]
+        if flags & ~KNOWN_FLAGS and not self.accept_reserved_flags:
+            # Reserved bits are always 0: a frame with one set is corrupted even when its CRC-16 matches.
+            self.stats.bad_flags += 1
+            return FrameError(offset, "bad_flags", f"flags 0x{flags:02X} seq {seq}")
         spec = g.MESSAGES_BY_ID.get(msg_id)
         if spec is None:
             self.stats.unknown_id += 1
