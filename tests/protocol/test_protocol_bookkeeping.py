@@ -85,3 +85,77 @@ def test_the_link_does_not_take_a_reply_with_reserved_flags():
         link.heartbeat()
         s = link.stats
         assert s.bad_flags == 2 and s.retransmitted == 1 and s.duplicate_replies == 0
+
+
+# ---------------------------------------------------------------- exact loss counting on the link
+
+def _telemetry(time_ms: int) -> dict:
+    return {"time_ms": time_ms, "force_mn": [100] * 8, "correlation_q15": 0, "slip_determinant_micro": 0,
+            "state": 2, "servo_angle_cdeg": 4500, "vacuum_pressure_pa": 0}
+
+
+def _event(time_ms: int, index: int) -> dict:
+    return {"time_ms": time_ms, "event_index": index, "kind": int(g.EventKind.CONTACT), "detail": 0, "value": 1}
+
+
+def _run(link, frames: list[bytes], delivered: int) -> list:
+    """Feed the frames, then a marker log; return what subscribers got (the marker excluded)."""
+    got = []
+    link.subscribe(got.append)
+    for f in frames:
+        link.port.inject(f)
+    link.port.inject(encode_frame("log", {"level": 1, "text": "end"}, 254, 0))
+    msgs = []
+    while not msgs or msgs[-1].name != "log":
+        msgs.append(link.messages.get(timeout=2))
+    assert len(msgs) - 1 == delivered == len(got) - 1
+    return got[:-1]
+
+
+def _link(**kw):
+    from scripted_peer import FirmwareScript, ScriptedLoop
+    from gripsense.protocol.link import GripperLink
+    return GripperLink(ScriptedLoop(FirmwareScript()), timeout_s=0.05, **kw)
+
+
+def test_a_duplicated_telemetry_frame_is_dropped_not_counted_as_255_lost():
+    frames = [encode_frame("telemetry", _telemetry(10 * i), i) for i in range(5)]
+    with _link() as link:
+        got = _run(link, frames[:3] + [frames[2]] + frames[3:], delivered=5)  # frame seq 2 twice
+        assert [m.seq for m in got] == [0, 1, 2, 3, 4]
+        s = link.stats
+        # seq 254 (the marker) after 4 counts 249 lost; nothing else
+        assert s.duplicate_frames == 1 and s.frames_lost == 249, s
+
+
+def test_a_duplicated_event_is_dropped_not_counted_as_65535_lost():
+    with _link() as link:
+        e1, e2 = encode_frame("event", _event(100, 7), 20), encode_frame("event", _event(200, 8), 21)
+        got = _run(link, [e1, e1, e2], delivered=2)
+        assert [m["event_index"] for m in got] == [7, 8]
+        assert link.stats.events_lost == 0 and link.stats.duplicate_frames == 1
+
+
+def test_a_3_s_outage_of_300_frames_counts_300_with_the_configured_rate():
+    with _link() as link:
+        link.config_set("telemetry_rate_hz", 100)  # the link learns the rate it set: 10 ms a frame
+        seqs = list(range(10)) + [9 + 301]  # 300 frames lost, then the 301st after the last
+        frames = [encode_frame("telemetry", _telemetry(5000 + 10 * n), n & 0xFF) for n in seqs]
+        _run(link, frames, delivered=11)
+        marker_gap = (254 - (310 & 0xFF) - 1) & 0xFF
+        assert link.stats.frames_lost == 300 + marker_gap  # main counted 44 for the outage
+        assert link.stats.duplicate_frames == 0
+
+
+def test_long_gaps_are_sized_from_the_observed_telemetry_period():
+    # No rate configured through the link: the time_ms step of adjacent frames (1 ms at 1000 Hz) sizes
+    # a 1000-frame outage, and exactly 256 frames lost (same seq again, a later time stamp) is a loss.
+    with _link() as link:
+        ns = [0, 1, 2, 1003, 1004, 1004 + 256]
+        frames = [encode_frame("telemetry", _telemetry(7 + n), n & 0xFF) for n in ns]
+        frames.append(encode_frame("event", _event(7 + 1004 + 256 + 3000, 1), (1004 + 256 + 1 + 3000) & 0xFF))
+        got = _run(link, frames, delivered=7)
+        assert len(got) == 7
+        s = link.stats
+        marker_gap = (254 - ((1004 + 256 + 1 + 3000) & 0xFF) - 1) & 0xFF
+        assert s.frames_lost == 1000 + 255 + 3000 + marker_gap and s.duplicate_frames == 0, s

@@ -14,6 +14,7 @@ import os
 import queue
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -42,8 +43,9 @@ class LinkStats(FrameStats):
     naks: int = 0
     duplicate_replies: int = 0   # replies to no outstanding request (late or repeated)
     echoed_requests: int = 0     # host->firmware frames received (a loopback, or a crossed wire)
-    frames_lost: int = 0         # gaps in the firmware's unsolicited sequence numbers
+    frames_lost: int = 0         # gaps in the firmware's unsolicited sequence numbers (long ones sized by time_ms)
     events_lost: int = 0         # gaps in event_index
+    duplicate_frames: int = 0    # unsolicited frames received again (dropped: not queued, not delivered)
     queue_dropped: int = 0       # unsolicited messages dropped because nobody drained `messages`
     callback_errors: int = 0     # subscriber callbacks that raised
 
@@ -79,7 +81,7 @@ class GripperLink:
     """A session with the gripper firmware over an open pyserial port."""
 
     def __init__(self, port: serial.SerialBase, *, timeout_s: float = 0.25, retries: int = 3,
-                 queue_size: int = 20000, name: str | None = None):
+                 queue_size: int = 20000, name: str | None = None, telemetry_rate_hz: int | None = None):
         self.port = port
         self.name = name or getattr(port, "name", None) or getattr(port, "port", "serial port")
         self.timeout_s = timeout_s
@@ -98,6 +100,14 @@ class GripperLink:
         self._seq = 0
         self._last_unsolicited_seq: int | None = None
         self._last_event_index: int | None = None
+        # Exact loss counting (protocol/README.md, Unsolicited frames): recent frames to drop
+        # duplicates, and the board's time stamps to size gaps that wrap the 8-bit seq.
+        self._recent: deque[tuple[int, str, dict]] = deque(maxlen=16)
+        self._last_stamp_ms: int | None = None   # time_ms of the last time-stamped unsolicited frame
+        self._since_stamp = 0                    # unsolicited frames received after it (logs)
+        self._last_telemetry: tuple[int, int] | None = None  # (seq, time_ms) of the last telemetry
+        self._observed_period_ms: int | None = None  # time_ms step between two adjacent telemetry frames
+        self._telemetry_rate_hz = telemetry_rate_hz  # the configured rate, when known (else learnt)
         self._failure: LinkError | None = None
         self._closed = threading.Event()
         self._heartbeat: threading.Thread | None = None
@@ -271,7 +281,8 @@ class GripperLink:
                     return
             self._stats.duplicate_replies += 1
             return
-        self._track_sequence(msg)
+        if not self._track_sequence(msg):
+            return  # a duplicate: counted, not delivered again
         try:
             self.messages.put_nowait(msg)
         except queue.Full:
@@ -287,17 +298,63 @@ class GripperLink:
             except Exception:  # noqa: BLE001 - a subscriber's bug must not stop the reader thread
                 self._stats.callback_errors += 1
 
-    def _track_sequence(self, msg: Message) -> None:
-        if msg.name == "event" and msg["kind"] == g.EventKind.BOOT:
-            # The firmware restarted: its counters start again.
+    def _track_sequence(self, msg: Message) -> bool:
+        """Count what was lost before `msg`; False when `msg` is a duplicate of a recent frame."""
+        boot = msg.name == "event" and msg["kind"] == g.EventKind.BOOT
+        if not boot:  # a boot event always counts: a board that resets twice sends the same one
+            for seq, name, fields in self._recent:
+                if seq == msg.seq and name == msg.name and fields == msg.fields:
+                    self._stats.duplicate_frames += 1
+                    return False
+        self._recent.append((msg.seq, msg.name, msg.fields))
+        if boot:
+            # The firmware restarted: its counters start again, and its rate is the saved one.
             self._last_unsolicited_seq = self._last_event_index = None
+            self._last_stamp_ms = self._last_telemetry = self._observed_period_ms = None
+            self._telemetry_rate_hz = None
+        stamp = msg["time_ms"] if msg.name in ("telemetry", "event") else None
         if self._last_unsolicited_seq is not None:
-            self._stats.frames_lost += (msg.seq - self._last_unsolicited_seq - 1) & 0xFF
+            gap = (msg.seq - self._last_unsolicited_seq - 1) & 0xFF
+            self._stats.frames_lost += gap + 256 * self._wraps(gap, stamp)
+        if msg.name == "telemetry":
+            if self._last_telemetry is not None and self._last_unsolicited_seq == self._last_telemetry[0] \
+                    and msg.seq == (self._last_telemetry[0] + 1) & 0xFF:
+                step = (stamp - self._last_telemetry[1]) & 0xFFFFFFFF
+                if 0 < step < 0x80000000:
+                    self._observed_period_ms = step
+            self._last_telemetry = (msg.seq, stamp)
         self._last_unsolicited_seq = msg.seq
+        if stamp is not None:
+            self._last_stamp_ms, self._since_stamp = stamp, 0
+        else:
+            self._since_stamp += 1
         if msg.name == "event":
             if self._last_event_index is not None:
                 self._stats.events_lost += (msg["event_index"] - self._last_event_index - 1) & 0xFFFF
             self._last_event_index = msg["event_index"]
+        return True
+
+    def _wraps(self, gap: int, stamp: int | None) -> int:
+        """How many times a seq gap wrapped the 8-bit counter, from the board's time stamps.
+
+        The firmware sends telemetry every period (1000 / telemetry_rate_hz ms) and stamps each frame
+        with time_ms, so the time since the last stamped frame says about how many frames were sent
+        meanwhile; the seq gap says that number modulo 256. Events and logs in the gap only add a
+        few, so the nearest count of the form gap + 256 k is the one.
+        """
+        if self._telemetry_rate_hz:
+            period = 1000.0 / self._telemetry_rate_hz
+        elif self._observed_period_ms:
+            period = float(self._observed_period_ms)
+        else:
+            return 0  # telemetry off or its rate unknown: only the seq gap is known
+        if stamp is None or self._last_stamp_ms is None:
+            return 0
+        elapsed = (stamp - self._last_stamp_ms) & 0xFFFFFFFF
+        if elapsed >= 0x80000000:
+            return 0  # time went backwards: a reset whose boot event was lost
+        expected = elapsed / period - 1 - self._since_stamp
+        return max(0, round((expected - gap) / 256))
 
     def subscribe(self, callback: Callable[[Message], None]) -> Callable[[], None]:
         """Call `callback(message)` from the reader thread for every unsolicited message; returns an unsubscribe."""
@@ -320,7 +377,10 @@ class GripperLink:
         return self.request("identify_request", schema_hash=g.SCHEMA_HASH).fields
 
     def config_get(self, name: str) -> int:
-        return self.request("config_get", param=_param(name).id)["value"]
+        value = self.request("config_get", param=_param(name).id)["value"]
+        if name == "telemetry_rate_hz":
+            self._telemetry_rate_hz = value
+        return value
 
     def config_all(self) -> dict[str, int]:
         return {name: self.config_get(name) for name in g.CONFIG_PARAMS}
@@ -330,12 +390,15 @@ class GripperLink:
         if isinstance(value, bool) or not isinstance(value, int) or not p.min <= value <= p.max:
             raise ConfigError(f"config {name}={value!r} is outside [{p.min}, {p.max}]: {p.doc}")
         self.request("config_set", param=p.id, value=value)
+        if name == "telemetry_rate_hz":
+            self._telemetry_rate_hz = value
 
     def config_save(self) -> None:
         self.request("config_save")
 
     def config_reset(self) -> None:
         self.request("config_reset")
+        self._telemetry_rate_hz = g.CONFIG_PARAMS["telemetry_rate_hz"].default
 
     def fsr_calibration_get(self, channel: int) -> tuple[list[int], list[int]]:
         reply = self.request("fsr_calibration_get", channel=_channel(channel))
