@@ -153,9 +153,27 @@ def test_long_gaps_are_sized_from_the_observed_telemetry_period():
     with _link() as link:
         ns = [0, 1, 2, 1003, 1004, 1004 + 256]
         frames = [encode_frame("telemetry", _telemetry(7 + n), n & 0xFF) for n in ns]
-        frames.append(encode_frame("event", _event(7 + 1004 + 256 + 3000, 1), (1004 + 256 + 1 + 3000) & 0xFF))
+        frames.append(encode_frame("telemetry", _telemetry(7 + 1004 + 256 + 3001), (1004 + 256 + 1 + 3000) & 0xFF))
         got = _run(link, frames, delivered=7)
         assert len(got) == 7
         s = link.stats
         marker_gap = (254 - ((1004 + 256 + 1 + 3000) & 0xFF) - 1) & 0xFF
         assert s.frames_lost == 1000 + 255 + 3000 + marker_gap and s.duplicate_frames == 0, s
+
+
+def test_an_event_after_a_long_silence_is_not_sized_from_an_observed_rate_only():
+    # Telemetry may have been switched off by someone else: without a rate set or read through the
+    # link, a late event's time stamp does not turn a short seq gap into hundreds of lost frames.
+    with _link() as link:
+        frames = [encode_frame("telemetry", _telemetry(10 * n), n) for n in range(3)]
+        frames.append(encode_frame("event", _event(60_000, 1), 3))
+        _run(link, frames, delivered=4)
+        assert link.stats.frames_lost == (254 - 3 - 1)  # the marker's gap only
+
+
+def test_telemetry_switched_off_through_the_link_sizes_nothing():
+    with _link() as link:
+        link.config_set("telemetry_rate_hz", 0)
+        frames = [encode_frame("event", _event(1000, 1), 10), encode_frame("event", _event(90_000, 2), 12)]
+        _run(link, frames, delivered=2)
+        assert link.stats.frames_lost == 1 + (254 - 12 - 1)

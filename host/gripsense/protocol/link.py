@@ -315,7 +315,7 @@ class GripperLink:
         stamp = msg["time_ms"] if msg.name in ("telemetry", "event") else None
         if self._last_unsolicited_seq is not None:
             gap = (msg.seq - self._last_unsolicited_seq - 1) & 0xFF
-            self._stats.frames_lost += gap + 256 * self._wraps(gap, stamp)
+            self._stats.frames_lost += gap + 256 * self._wraps(gap, stamp, msg.name == "telemetry")
         if msg.name == "telemetry":
             if self._last_telemetry is not None and self._last_unsolicited_seq == self._last_telemetry[0] \
                     and msg.seq == (self._last_telemetry[0] + 1) & 0xFF:
@@ -334,20 +334,24 @@ class GripperLink:
             self._last_event_index = msg["event_index"]
         return True
 
-    def _wraps(self, gap: int, stamp: int | None) -> int:
+    def _wraps(self, gap: int, stamp: int | None, telemetry: bool) -> int:
         """How many times a seq gap wrapped the 8-bit counter, from the board's time stamps.
 
         The firmware sends telemetry every period (1000 / telemetry_rate_hz ms) and stamps each frame
         with time_ms, so the time since the last stamped frame says about how many frames were sent
         meanwhile; the seq gap says that number modulo 256. Events and logs in the gap only add a
-        few, so the nearest count of the form gap + 256 k is the one.
+        few, so the nearest count of the form gap + 256 k is the one. A rate only observed (not set
+        or read through this link) sizes gaps ended by telemetry alone: telemetry may have been
+        switched off meanwhile, and then an event's late time stamp would count frames never sent.
         """
-        if self._telemetry_rate_hz:
+        if self._telemetry_rate_hz is not None:
+            if self._telemetry_rate_hz <= 0:
+                return 0  # telemetry off: only the seq gap is known
             period = 1000.0 / self._telemetry_rate_hz
-        elif self._observed_period_ms:
+        elif self._observed_period_ms and telemetry:
             period = float(self._observed_period_ms)
         else:
-            return 0  # telemetry off or its rate unknown: only the seq gap is known
+            return 0  # the rate is unknown: only the seq gap is known
         if stamp is None or self._last_stamp_ms is None:
             return 0
         elapsed = (stamp - self._last_stamp_ms) & 0xFFFFFFFF
@@ -391,7 +395,7 @@ class GripperLink:
             raise ConfigError(f"config {name}={value!r} is outside [{p.min}, {p.max}]: {p.doc}")
         self.request("config_set", param=p.id, value=value)
         if name == "telemetry_rate_hz":
-            self._telemetry_rate_hz = value
+            self._telemetry_rate_hz, self._observed_period_ms = value, None
 
     def config_save(self) -> None:
         self.request("config_save")
