@@ -133,7 +133,8 @@ def inverse_kinematics(target: Pose, tcp: Pose | None = None, seed_rad=None,
 
     Bounded least squares (scipy `least_squares`, trust-region reflective) from `seed_rad`
     (default: a ready pose), then from `extra_seeds` further seeds drawn with `rng_seed` if
-    the first start does not converge. Raises UnreachableError when none reaches tolerance.
+    the first start does not converge, then from 3 x `extra_seeds` more. Raises UnreachableError
+    when none reaches tolerance.
     """
     tcp = tcp or Pose.identity()
     tcp_offset = tcp.position_m
@@ -161,8 +162,12 @@ def inverse_kinematics(target: Pose, tcp: Pose | None = None, seed_rad=None,
     extra_lo = np.radians([-170, -120, 0, -180, -120, -180])
     extra_hi = np.radians([170, 120, 250, 180, 120, 180])
     seeds += [rng.uniform(extra_lo, extra_hi) for _ in range(extra_seeds)]
+    # Then, only if none of those converges, a second round of 3x as many from the same stream:
+    # a contorted pose near the joint limits (J1 150, J2 -100, J5 -110 deg, found by the property
+    # test) needed 24; a target truly out of reach costs the extra round only when refused.
+    retry = [rng.uniform(extra_lo, extra_hi) for _ in range(3 * extra_seeds)]
     best = None
-    for seed in seeds:
+    for seed in seeds + retry:
         sol = least_squares(residual, seed, jac=jac, bounds=(lo, hi), method="trf",
                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
         r = residual(sol.x)
