@@ -14,7 +14,7 @@ from __future__ import annotations
 from contextlib import ExitStack
 
 from gripsense.firmware_sim.native import NativeCore, NativeCoreError
-from gripsense.pipeline.simavr_board import AdcSource, ChainSource, SteppedPort
+from gripsense.pipeline.simavr_board import AdcSource, SteppedPort, open_stepped_link, scenario_source
 
 
 class NativePort(SteppedPort):
@@ -57,19 +57,9 @@ class NativePort(SteppedPort):
 
 def open_native_link(source: AdcSource, stack: ExitStack):
     """(port, link): the native core with its pins on `source`, the link handshaken; closed by `stack`."""
-    from gripsense.protocol.link import GripperLink
-    port = NativePort(source)
-    stack.callback(port.close)
-    link = GripperLink(port, name=port.name, timeout_s=2.0)
-    stack.callback(link.close)
-    link.handshake(timeout_s=10.0)
-    return port, link
+    return open_stepped_link(NativePort, source, stack)
 
 
 def open_native_board(scenario, stack: ExitStack, source: AdcSource | None = None):
     """(board, link) with the native core behind the link (the vertical physics unless `source`)."""
-    if source is None:
-        from gripsense.emulator.physics import World
-        world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
-        source = ChainSource(world, scenario.seed)
-    return open_native_link(source, stack)
+    return open_native_link(scenario_source(scenario) if source is None else source, stack)

@@ -190,23 +190,32 @@ class SimavrPort(SteppedPort):
         self.sim.close()
 
 
-def open_simavr_board(scenario, stack: ExitStack, source: AdcSource | None = None):
-    """(board, link) with the AVR image behind the link; builds the image first if needed.
-
-    Without `source` the pins see the vertical physics with no object (`ChainSource`), until the
-    rig's `set_world`; the MuJoCo rig passes its world's `WorldAdc` from the start."""
-    if source is None:
-        world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
-        source = ChainSource(world, scenario.seed)
-    return open_simavr_link(source, stack)
+def scenario_source(scenario) -> ChainSource:
+    """The pins on the vertical physics of `scenario` with no object yet, until the rig's `set_world`."""
+    world = World(scenario.object, mu=scenario.mu, mass_kg=scenario.mass_kg, seed=scenario.seed, present=False)
+    return ChainSource(world, scenario.seed)
 
 
-def open_simavr_link(source: AdcSource, stack: ExitStack):
-    """(port, link): the AVR image with its pins on `source`, the link handshaken; closed by `stack`."""
+def open_stepped_link(port_class, source: AdcSource, stack: ExitStack):
+    """(port, link): a `SteppedPort` of `port_class` with its pins on `source`, the link
+    handshaken; both closed by `stack`."""
     from gripsense.protocol.link import GripperLink
-    port = SimavrPort(source)
+    port = port_class(source)
     stack.callback(port.close)
     link = GripperLink(port, name=port.name, timeout_s=2.0)
     stack.callback(link.close)
     link.handshake(timeout_s=10.0)
     return port, link
+
+
+def open_simavr_board(scenario, stack: ExitStack, source: AdcSource | None = None):
+    """(board, link) with the AVR image behind the link; builds the image first if needed.
+
+    Without `source` the pins see the vertical physics with no object (`scenario_source`), until
+    the rig's `set_world`; the MuJoCo rig passes its world's `WorldAdc` from the start."""
+    return open_simavr_link(scenario_source(scenario) if source is None else source, stack)
+
+
+def open_simavr_link(source: AdcSource, stack: ExitStack):
+    """(port, link): the AVR image with its pins on `source`, the link handshaken; closed by `stack`."""
+    return open_stepped_link(SimavrPort, source, stack)
