@@ -158,24 +158,32 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
     raise first_error
 
 
-def _reachable_retreat(place_pose: Pose, retreat_m: float, place_step, tcp, cell, notes: list[str]) -> Pose:
+def _retreat_line(place_pose: Pose, length_m: float, place_step, tcp, cell) -> tuple[Pose, np.ndarray, int]:
+    """(pose, joints at its end, checks made) of a retreat `length_m` back from the place, checked."""
+    pose = place_pose.translated(-place_pose.axis(2) * length_m)
+    _check_pose("retreat", pose, tcp, cell)
+    return (pose, *_check_line("retreat", place_step.pose, pose, place_step.joints_rad, tcp, cell))
+
+
+def _reachable_retreat(place_pose: Pose, retreat_m: float, place_step, tcp, cell,
+                       notes: list[str]) -> tuple[Pose, np.ndarray, int]:
     """The longest retreat, from `retreat_m` down to the cell's in 1 cm steps, that the arm
-    reaches along a checked line from the place: a tall object under a place near the edge
-    of the reach keeps part of the clearance rather than the plan failing."""
+    reaches along a checked line from the place, as `_retreat_line` gives it: a tall object
+    under a place near the edge of the reach keeps part of the clearance rather than the plan
+    failing. The cell's own retreat is checked last, and its refusal is the plan's."""
     m = cell.motion
-    lengths = list(np.arange(retreat_m, m.retreat_offset_m, -0.01)) + [m.retreat_offset_m]
-    for length in lengths:
-        pose = place_pose.translated(-place_pose.axis(2) * float(length))
+    lengths = [float(v) for v in np.arange(retreat_m, m.retreat_offset_m, -0.01)]
+    for length in lengths + [m.retreat_offset_m]:
         try:
-            _check_pose("retreat", pose, tcp, cell)
-            _check_line("retreat", place_step.pose, pose, place_step.joints_rad, tcp, cell)
+            checked = _retreat_line(place_pose, length, place_step, tcp, cell)
         except PlanError:
+            if length == m.retreat_offset_m:
+                raise
             continue
         if length < retreat_m - 1e-9:
             notes.append(f"retreat shortened to {length * 1000:.0f} mm (the arm does not reach "
                          f"{retreat_m * 1000:.0f} mm above this place): the fingers may not clear the object's top")
-        return pose
-    return place_pose.translated(-place_pose.axis(2) * m.retreat_offset_m)   # refused by the caller's check
+        return checked
 
 
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
@@ -256,9 +264,10 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     checked = 1
     for name, pose, motion, speed in sequence:
         if name == "retreat" and retreat_m > m.retreat_offset_m:
-            pose = _reachable_retreat(place_pose, retreat_m, steps[-1], tcp, cell, notes)
-        _check_pose(name, pose, tcp, cell)
-        q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
+            pose, q, n = _reachable_retreat(place_pose, retreat_m, steps[-1], tcp, cell, notes)
+        else:
+            _check_pose(name, pose, tcp, cell)
+            q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
         checked += n
         steps.append(PlanStep(name, pose, q, motion, speed))
         if name == "grasp" and motion == "until_seal":
