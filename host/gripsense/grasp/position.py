@@ -215,6 +215,16 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
     return axes @ centre_local, tuple(adjustments)
 
 
+def _profile_points(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float]):
+    """(depth below the first surface, distance across the closing axis from the grasp's centre)
+    of the points within the pads' 30 mm strip, or of every point when the strip holds too few:
+    what the width profiles (`body_depth`, `finger_clear_depth`) are made of."""
+    below = local[:, 2] - first_surface
+    strip = np.abs(local[:, 0] - centre_xy[0]) <= PAD_HALF_WIDTH_M
+    use = strip if strip.sum() >= 4 * _MIN_BAND_POINTS else np.ones(len(local), dtype=bool)
+    return below[use], np.abs(local[use, 1] - centre_xy[1])
+
+
 def round_section_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float]) -> float | None:
     """How far below the first surface the centre of a round section across the closing axis
     lies (m), or None when the section is not round.
@@ -254,10 +264,7 @@ def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple
     half_pad = 0.5 * jaw.pad_height_m
     if depth <= half_pad - RIM_OVER_M:
         return depth
-    below = local[:, 2] - first_surface
-    strip = np.abs(local[:, 0] - centre_xy[0]) <= PAD_HALF_WIDTH_M
-    use = strip if strip.sum() >= 4 * _MIN_BAND_POINTS else np.ones(len(local), dtype=bool)
-    below, off_centre = below[use], np.abs(local[use, 1] - centre_xy[1])
+    below, off_centre = _profile_points(local, first_surface, centre_xy)
     top = below <= TOP_BAND_M
     under = (below > TOP_BAND_M) & (below <= depth + half_pad)
     if top.sum() < _MIN_BAND_POINTS or under.sum() < _MIN_BAND_POINTS:
@@ -282,10 +289,7 @@ def body_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, 
     (of the points within NECK_PROBE_M) is at most NECK_MAX_RATIO of the full one; the body starts
     at the first depth within BODY_WIDTH_TOLERANCE (at least BODY_MIN_TOLERANCE_M) of the full.
     """
-    below = local[:, 2] - first_surface
-    strip = np.abs(local[:, 0] - centre_xy[0]) <= PAD_HALF_WIDTH_M
-    use = strip if strip.sum() >= 4 * _MIN_BAND_POINTS else np.ones(len(local), dtype=bool)
-    below, off_centre = below[use], np.abs(local[use, 1] - centre_xy[1])
+    below, off_centre = _profile_points(local, first_surface, centre_xy)
     if (below <= NECK_PROBE_M).sum() < _MIN_BAND_POINTS or (below <= deepest).sum() < 4 * _MIN_BAND_POINTS:
         return None
 
