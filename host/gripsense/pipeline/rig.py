@@ -185,6 +185,16 @@ def emulator_url(scenario: Scenario) -> str:
     return f"emu://?{query}"
 
 
+FIRMWARES = ("emulator", "simavr", "native")    # the simulated boards open_sim_board opens
+
+
+def check_firmware(firmware: str) -> str:
+    """The simulated firmware's name, or a one-line error naming the choices."""
+    if firmware not in FIRMWARES:
+        raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")
+    return firmware
+
+
 def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack, source=None):
     """(board, link) for the simulated firmware: "emulator" (Python), "simavr" (the real AVR image)
     or "native" (the portable C core compiled for the host).
@@ -192,13 +202,12 @@ def open_sim_board(firmware: str, scenario: Scenario, stack: ExitStack, source=N
     `source` (simavr, native): what the board's pins are wired to (`simavr_board.AdcSource`); by
     default the vertical physics. The Python board's physics is swapped after it opens."""
     from gripsense.protocol.link import GripperLink
+    check_firmware(firmware)
     if firmware == "emulator":
         link = stack.enter_context(GripperLink.open(emulator_url(scenario)))
         return EmulatorBoard(link.port), link
     if firmware == "simavr":
         from gripsense.pipeline.simavr_board import open_simavr_board
         return open_simavr_board(scenario, stack, source)
-    if firmware == "native":
-        from gripsense.pipeline.native_board import open_native_board
-        return open_native_board(scenario, stack, source)
-    raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")
+    from gripsense.pipeline.native_board import open_native_board
+    return open_native_board(scenario, stack, source)

@@ -60,13 +60,12 @@ from gripsense.arm.pose import Pose
 from gripsense.arm.sim import SimulatedLite6
 from gripsense.errors import ConfigError
 from gripsense.pipeline.clock import SimClock
-from gripsense.pipeline.rig import hand_eye, open_sim_board
+from gripsense.pipeline.rig import check_firmware, hand_eye, open_sim_board
 from gripsense.pipeline.scenario import Scenario
 
 PHYSICS = ("vertical", "mujoco")
 DEFAULT_PHYSICS = "mujoco"          # pick --sim and experiment; vertical stays as the fast reference
                                     # (tests/pipeline/test_pipeline_physics_agreement.py)
-FIRMWARES = ("emulator", "simavr", "native")
 # Where the object must come to rest: its base centre (a lying or inverted start: the middle of
 # its local z extent, as `Placement`'s x, y) within this of the cell's place position
 # (horizontally). An assumption: the paper's yellow circle has no stated size; 30 mm is a third of
@@ -288,9 +287,7 @@ class WorldRig:
         from gripsense.camera.synthetic import Placement
         from gripsense.world import bench_errors
         from gripsense.world.world import with_physics
-        if firmware not in FIRMWARES:
-            raise ConfigError(f"--firmware {firmware!r} is unknown: use emulator, simavr or native")
-        self.firmware = firmware
+        self.firmware = check_firmware(firmware)
         self.cell, self.scenario = cell, scenario
         self.spec = with_physics(scenario.spec, mass_kg=float(scenario.mass_kg), friction_mu=float(scenario.mu))
         self.placement = Placement(self.spec, scenario.x_m, scenario.y_m, scenario.yaw_rad, scenario.rest,

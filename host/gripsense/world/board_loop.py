@@ -398,8 +398,6 @@ def grip_and_lift(spec, seed: int = 0, *, compensate: bool = True, lift_m: float
         telemetry_frames=host.telemetry, notes=notes, lift_m=lift_m)
 
 
-FIRMWARES = ("emulator", "simavr", "native")
-
 
 @dataclass
 class LinkTrial:
@@ -468,8 +466,8 @@ def grip_on_link(spec, seed: int = 0, firmware: str = "emulator", *, lift_m: flo
     from gripsense.pipeline.gripper import GripperSession
     from gripsense.protocol.link import GripperLink
 
-    if firmware not in FIRMWARES:
-        raise InputError(f"grip_on_link firmware {firmware!r}: use {' or '.join(FIRMWARES)}")
+    from gripsense.pipeline.rig import check_firmware
+    check_firmware(firmware)
     spec = get_object(spec) if isinstance(spec, str) else spec
     world = World(spec, tcp_pos=(offset_u_m, 0.0, grasp_height_m(spec)), seed=seed)
     with ExitStack() as stack:
