@@ -326,16 +326,12 @@ class WorldRig:
                            errors=self._errors)
         self._world_tool = tool
 
-    def _adc_source(self):
-        from gripsense.world.board_loop import WorldAdc
-        # the AVR's pulses are measured on the pin, frame by frame; the native HAL's is the width it drives now
-        return WorldAdc(self.world, framed=self.firmware == "native")
-
     def _attach(self) -> None:
         """Wire the board to the current world: the Python board's physics and ADC swapped
         (`board_loop.attach`), or the AVR image's pins (`SimavrPort.set_source`)."""
         if self.firmware in ("simavr", "native"):
-            self.board.set_source(self._adc_source())
+            from gripsense.world.board_loop import WorldAdc
+            self.board.set_source(WorldAdc.for_board(self.world, self.firmware))
             return
         from gripsense.world.board_loop import attach
         board = self.board.port.board

@@ -120,6 +120,12 @@ class WorldAdc:
         self.physics = WorldPhysics(world)
         world.servo.framed = framed
 
+    @classmethod
+    def for_board(cls, world: World, firmware: str) -> "WorldAdc":
+        """The pins of `firmware` ("simavr": pulses measured frame by frame on the pin; "native":
+        the width its HAL drives now, framed by the world's servo) on `world`."""
+        return cls(world, framed=firmware == "native")
+
     @property
     def world(self) -> World:
         return self.physics.world
@@ -474,10 +480,9 @@ def grip_on_link(spec, seed: int = 0, firmware: str = "emulator", *, lift_m: flo
         if firmware in ("simavr", "native"):
             if firmware == "simavr":
                 from gripsense.pipeline.simavr_board import open_simavr_link as open_link
-                source = WorldAdc(world)
             else:
                 from gripsense.pipeline.native_board import open_native_link as open_link
-                source = WorldAdc(world, framed=True)
+            source = WorldAdc.for_board(world, firmware)
             board, link = open_link(source, stack)
             physics = source.physics
         else:
