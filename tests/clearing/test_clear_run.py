@@ -5,22 +5,10 @@ import json
 
 import pytest
 
-import mujoco
-import numpy as np
+from clutter_testlib import resting as _resting
 
-from gripsense.camera.synthetic import Placement
 from gripsense.cli import main
-from gripsense.clearing.scene import ClutterObject, ClutterScene, save_scene
-from gripsense.objects import get_object
-
-
-def _resting(k, name, x, y, yaw=0.0, rest="upright"):
-    """A catalogue object at rest on the bare table (the camera's Placement), as a scene object."""
-    spec = get_object(name)
-    T = Placement(spec, x, y, yaw, rest).T_base_object
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
-    return ClutterObject(k, spec, rest, tuple(T[:3, 3]), tuple(q))
+from gripsense.clearing.scene import ClutterScene, save_scene
 
 
 @pytest.fixture(scope="module")

@@ -162,3 +162,27 @@ def test_realtime_clock_runs_without_stepping():
         assert g.EventKind.CONTACT in kinds
         with pytest.raises(Exception, match="time=stepped"):
             link.port.advance(0.1)
+
+
+@pytest.mark.parametrize("restock", [0, 1])
+def test_restock_puts_a_fresh_object_between_the_jaws_after_a_release(restock):
+    """emu://...&restock=1 (the bench stand-in of a clearing run): the close after a release finds
+    the next object; without it the jaws close on the air where the released object was."""
+    with GripperLink.open(f"emu://?object=box&restock={restock}") as link:
+        port = link.port
+        link.config_set("closing_speed_cdeg_per_s", 6000)
+        for pick in range(2):
+            link.grip_close()
+            port.run_until(lambda b: b.core.state != g.GripState.CLOSING, timeout_s=5.0)
+            if pick == 1:
+                break
+            assert port.board.core.state == g.GripState.HOLDING
+            link.grip_lift()
+            port.advance(1.5)
+            link.grip_open()
+            port.run_until(lambda b: b.core.state == g.GripState.OPEN, timeout_s=5.0)
+            port.advance(0.5)
+            assert port.world.let_go()
+        assert (port.board.core.state == g.GripState.HOLDING) == bool(restock)
+        # restocked: a fresh object on the table; else still the one let go, which fell
+        assert port.world.state().dropped != bool(restock)

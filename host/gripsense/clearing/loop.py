@@ -74,6 +74,7 @@ class ClearResult:
     mode: str = "both"
     compensation: bool = True
     seed: int | None = None
+    simulated: bool = True                  # the MuJoCo world (arm time simulated), or the bench (wall time)
     attempt_list: list[Attempt] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -103,8 +104,9 @@ class _State:
     unplanned: int = 0
 
 
-def run_clear(scene: ClutterScene, opts: ClearOptions, on_attempt=None) -> ClearResult:
-    """Clear `scene` in the MuJoCo world; the result says what was cleared, how, and how fast.
+def run_clear(scene: ClutterScene | None, opts: ClearOptions, on_attempt=None) -> ClearResult:
+    """Clear `scene` in the MuJoCo world, or with scene None the bench's table (the cell's arm,
+    camera and board, `bench_rig`); the result says what was cleared, how, and how fast.
 
     `on_attempt(attempt)` is called as each attempt ends. Ctrl-C stops the arm, writes the run
     folder with the attempts that finished, and is raised again."""
@@ -112,12 +114,18 @@ def run_clear(scene: ClutterScene, opts: ClearOptions, on_attempt=None) -> Clear
     check_options(opts)
     cell = load_cell(opts.cell)
     say = Progress(opts.quiet)
-    result = ClearResult(objects=len(scene.objects), mode=opts.mode, compensation=opts.compensation, seed=scene.seed)
+    sim = scene is not None
+    result = ClearResult(objects=len(scene.objects) if sim else 0, mode=opts.mode, compensation=opts.compensation,
+                         seed=scene.seed if sim else None, simulated=sim)
     run_dir = Path(opts.run_dir) if opts.run_dir else None
     state = _State(PlaceArea(cell))
     interrupted = None
     with ExitStack() as stack:
-        rig = ClearingRig(cell, scene, stack, firmware=opts.firmware, seed=opts.seed, profile=opts.profile)
+        if sim:
+            rig = ClearingRig(cell, scene, stack, firmware=opts.firmware, seed=opts.seed, profile=opts.profile)
+        else:
+            from gripsense.clearing.bench_rig import BenchClearingRig
+            rig = BenchClearingRig(cell, stack)
         t0 = rig.clock.now()
         try:
             _clear_steps(rig, cell, opts, result, state, run_dir, say, on_attempt)
@@ -130,7 +138,7 @@ def run_clear(scene: ClutterScene, opts: ClearOptions, on_attempt=None) -> Clear
                 say(f"could not stop the arm: {stop_error}")
         result.arm_time_s = rig.clock.now() - t0
         rig.read_poses()
-        _tally(result, rig, state.area, cell)
+        (_tally if sim else _tally_bench)(result, rig, state.area, cell)
     result.picks_per_hour = 3600.0 * result.successes / result.arm_time_s if result.arm_time_s > 0 else 0.0
     if run_dir is not None:
         write_clear_run(run_dir, result, state.pictures, say)
@@ -141,14 +149,19 @@ def run_clear(scene: ClutterScene, opts: ClearOptions, on_attempt=None) -> Clear
 
 def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _State, run_dir, say, on_attempt) -> None:
     """Capture, choose, pick, until the pick area is empty, nothing can be tried, or K attempts are spent."""
-    limit = opts.max_attempts or DEFAULT_MAX_ATTEMPTS_PER_OBJECT * len(rig.scene.objects)
-    popts = PickOptions(sim=True, seed=opts.seed, firmware=opts.firmware, compensation=opts.compensation,
+    popts = PickOptions(sim=rig.simulated, seed=opts.seed, firmware=opts.firmware, compensation=opts.compensation,
                         quiet=True, profile=opts.profile)
-    while result.attempts < limit:
+    while True:
+        # captured after the last attempt too: the bench counts what is left from it, and `after` shows it
         frame, T, owner = _capture(rig, popts, say)
         state.pictures.setdefault("before", frame.color_rgb)
         state.pictures["after"] = frame.color_rgb
         cands = ch.candidates(frame, T, cell)
+        ids = None if rig.simulated else _track(rig, cands, result)
+        limit = opts.max_attempts or DEFAULT_MAX_ATTEMPTS_PER_OBJECT * result.objects
+        if result.attempts >= limit:
+            result.stopped_because = f"{limit} attempts spent"
+            return
         if not cands:
             result.stopped_because = "the pick area is empty"
             return
@@ -159,7 +172,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         if choice is None:
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
-        k = _which(owner, choice.candidate.mask, rig)
+        k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
         slot = state.area.find_slot(outline(choice.perception.cloud, choice.perception.grasp.position_m))
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
@@ -187,15 +200,23 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         if attempt.hardware_fault:
             result.stopped_because = f"a hardware fault: {attempt.failure_reason}"
             return
-    result.stopped_because = f"{limit} attempts spent"
 
 
 def _capture(rig, popts, say):
     from gripsense.camera.mount import camera_pose
     _go_initial(rig, popts, say)
     T = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
+    if not rig.simulated:
+        return rig.camera(T).capture(), T, None
     render = rig.camera(T).capture_render()
     return render.frame, T, render.owner
+
+
+def _track(rig, cands: list, result: ClearResult) -> list[int]:
+    """The bench: each object the capture found gets its id (by where it lies); the first capture's count is `objects`."""
+    if result.objects == 0 and result.attempts == 0:
+        result.objects = len(cands)
+    return rig.track([c.middle_xy for c in cands])
 
 
 def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
@@ -233,7 +254,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     result.outcome.update(truth)
     rig.read_poses()
     success = bool(result.success)
-    if success and not rig.on_table(k):
+    if success and rig.on_table(k) is False:          # None on the bench: not seen
         success, result.failure_reason = False, "placed on top of another object (stacked)"
     if success:
         area.take(outline(p.cloud, p.grasp.position_m, gap_m=0.0), slot)
@@ -259,6 +280,20 @@ def _tally(result: ClearResult, rig, area: PlaceArea, cell) -> None:
             where = "elsewhere"
             result.dropped_outside += 1
         result.final.append({"id": k, "name": obj.name, "where": where, "xy_m": [round(float(v), 4) for v in xy]})
+    result.crushed = sum(a.crushed for a in result.attempt_list)
+
+
+def _tally_bench(result: ClearResult, rig, area: PlaceArea, cell) -> None:
+    """The bench sees only the pick area: an object the last capture still finds there is left; one
+    gone after an attempt the pick judged a success is placed (cleared); one gone otherwise went
+    elsewhere (dropped or pushed off)."""
+    placed = {a.object_id for a in result.attempt_list if a.success}
+    for obj in rig.scene.objects:
+        where = "pick" if rig.still_in_pick_area(obj.id) else "place" if obj.id in placed else "elsewhere"
+        result.cleared += where == "place"
+        result.dropped_outside += where == "elsewhere"
+        xy = rig.last_seen_xy(obj.id)
+        result.final.append({"id": obj.id, "name": obj.name, "where": where, "xy_m": [round(float(v), 4) for v in xy]})
     result.crushed = sum(a.crushed for a in result.attempt_list)
 
 

@@ -20,19 +20,20 @@ def register(commands) -> None:
 
 def _sim_args(p) -> None:
     p.add_argument("--cell", help="cell TOML (default: $GRIPSENSE_CELL, else ./cell.toml, else the packaged example)")
-    p.add_argument("--firmware", choices=("emulator", "simavr", "native"), default="emulator",
-                   help="simulated gripper firmware (as `pick --firmware`)")
-    p.add_argument("--profile", default="realistic", help="bench-error profile: ideal, realistic or harsh")
+    p.add_argument("--firmware", choices=("emulator", "simavr", "native"),
+                   help="simulation: the gripper firmware (as `pick --firmware`; default emulator)")
+    p.add_argument("--profile", help="simulation: bench-error profile: ideal, realistic (default) or harsh")
     p.add_argument("--max-attempts", type=int, help="stop after K attempts (default: twice the objects)")
 
 
 def _clear_args(p) -> None:
-    p.add_argument("--sim", action="store_true", help="the MuJoCo world: simulated Lite 6, camera, board and objects")
+    p.add_argument("--sim", action="store_true", help="the MuJoCo world: simulated Lite 6, camera, board and objects "
+                   "(without it: the bench, the arm, camera and board the cell file names)")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--objects", type=int, default=6, help="simulation: a generated scene of N objects (3-10)")
+    src.add_argument("--objects", type=int, help="simulation: a generated scene of N objects (3-10, default 6)")
     src.add_argument("--scene", help="simulation: a scene file (JSON, see gripsense/clearing/README.md)")
-    p.add_argument("--seed", type=int, default=0, help="simulation: the scene's seed (objects, how they fall, noise)")
-    p.add_argument("--write-scene", metavar="FILE", help="also write the scene file of this run's scene")
+    p.add_argument("--seed", type=int, help="simulation: the scene's seed (objects, how they fall, noise; default 0)")
+    p.add_argument("--write-scene", metavar="FILE", help="simulation: also write the scene file of this run's scene")
     p.add_argument("--tools", choices=("both", "jaw", "cup"), default="both",
                    help="which tools the run may use (jaw, cup: the ablations)")
     p.add_argument("--no-compensation", action="store_true", help="ablation: the firmware never compensates")
@@ -43,24 +44,32 @@ def _clear_args(p) -> None:
     _sim_args(p)
 
 
+SIM_ONLY = ("objects", "scene", "seed", "write_scene", "firmware", "profile")
+
+
 def _clear(args) -> int:
     from gripsense.clearing.loop import ClearOptions, run_clear
-    from gripsense.clearing.scene import generate_scene, load_scene, save_scene
     if not args.sim:
-        raise InputError("clear on the bench is not built yet (it needs the real arm, camera and board): add --sim")
-    if args.seed < 0:
-        raise InputError(f"--seed {args.seed}: use a non-negative integer")
-    from gripsense.config.cell import load_cell
-    scene = (load_scene(args.scene) if args.scene
-             else generate_scene(args.objects, args.seed, cell=load_cell(args.cell), profile=args.profile))
-    if args.write_scene:
-        save_scene(scene, args.write_scene)
+        given = [name for name in SIM_ONLY if getattr(args, name) is not None]
+        if given:
+            flag = "--" + given[0].replace("_", "-")
+            raise InputError(f"{flag} describes a simulated scene: add --sim, or leave it out to clear the bench's table")
+    seed = 0 if args.seed is None else args.seed
+    if seed < 0:
+        raise InputError(f"--seed {seed}: use a non-negative integer")
     run_dir = None
     if not args.no_run_dir:
-        run_dir = args.run_dir or str(Path("runs") / f"clear-{time.strftime('%Y%m%d-%H%M%S')}-seed{args.seed}")
-    result = run_clear(scene, ClearOptions(seed=args.seed, max_attempts=args.max_attempts, mode=args.tools,
-                                           compensation=not args.no_compensation, firmware=args.firmware,
-                                           profile=args.profile, cell=args.cell, run_dir=run_dir, quiet=args.quiet))
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        run_dir = args.run_dir or str(Path("runs") / (f"clear-{stamp}-seed{seed}" if args.sim else f"clear-{stamp}"))
+    opts = ClearOptions(seed=seed, max_attempts=args.max_attempts, mode=args.tools,
+                        compensation=not args.no_compensation, firmware=args.firmware or "emulator",
+                        profile=args.profile or "realistic", cell=args.cell, run_dir=run_dir, quiet=args.quiet)
+    if args.sim:
+        scene = _sim_scene(args, seed)
+    else:
+        _bench_preflight(opts)
+        scene = None                     # the bench's scene is what its camera sees
+    result = run_clear(scene, opts)
     if args.json:
         print(json.dumps(result.to_dict(), indent=1))
     else:
@@ -69,7 +78,26 @@ def _clear(args) -> int:
               f"stopped: {result.stopped_because}")
         if run_dir:
             print(f"run folder: {run_dir}")
-    return 0
+    return 3 if any(a.hardware_fault for a in result.attempt_list) else 0
+
+
+def _sim_scene(args, seed: int):
+    from gripsense.clearing.scene import generate_scene, load_scene, save_scene
+    from gripsense.config.cell import load_cell
+    scene = (load_scene(args.scene) if args.scene
+             else generate_scene(6 if args.objects is None else args.objects, seed, cell=load_cell(args.cell),
+                                 profile=args.profile or "realistic"))
+    if args.write_scene:
+        save_scene(scene, args.write_scene)
+    return scene
+
+
+def _bench_preflight(opts) -> None:
+    """The bench: the cell, the run folder, the board's port and the camera, checked before anything moves."""
+    from types import SimpleNamespace
+
+    from gripsense.pipeline.preflight import preflight
+    preflight(SimpleNamespace(cell=opts.cell, run_dir=opts.run_dir, grasp_model=None, detector=None, sim=False))
 
 
 def _bench_args(p) -> None:
@@ -89,7 +117,8 @@ def _bench(args) -> int:
     from gripsense.clearing.bench import run_bench, table
     out = Path(args.out or Path("runs") / f"bench-clear-{time.strftime('%Y%m%d-%H%M%S')}")
     summary = run_bench(args.scenes, tuple(args.objects), args.seed, [c.strip() for c in args.conditions.split(",") if c.strip()],
-                        out, resume=args.resume, firmware=args.firmware, profile=args.profile,
+                        out, resume=args.resume, firmware=args.firmware or "emulator",
+                        profile=args.profile or "realistic",
                         max_attempts=args.max_attempts, cell=args.cell, say=lambda s: print(f"gripsense: {s}", file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps({"results": str(out), "conditions": summary}, indent=1))

@@ -68,6 +68,8 @@ class BoardOptions:
     pressure_sensor: bool = True
     eeprom_path: str | None = None
     autolift: bool = True          # the world lifts the gripper 0.1 m when the firmware takes grip_lift
+    restock: bool = False          # each grip_close after a release finds a fresh object between the jaws
+                                   # (a clearing run on the bench stand-in: the next object, not the one let go)
     extra: dict = field(default_factory=dict)
 
 
@@ -319,6 +321,8 @@ class EmulatedBoard:
             return Reply("link_stats", dict(vars(self.counters)))
         if name == "board_status_get":
             return Reply("board_status", self.board_status())
+        if name == "grip_close" and self.options.restock and self.world.let_go():
+            self.world.restock()
         reply = self.core.handle(name, fields)
         if name == "config_save" and reply.name == "ack":
             try:

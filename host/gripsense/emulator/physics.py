@@ -190,6 +190,19 @@ class World:
 
     # -- commands from the arm side --------------------------------------------------------------
 
+    def let_go(self) -> bool:
+        """The object was lifted and the pads no longer hold it (released at the place, or dropped)."""
+        return self.lifted and self.normal <= 0.0
+
+    def restock(self) -> None:
+        """A fresh object of the same kind on the table between the open jaws at the grasp height (the
+        next object of a clearing run); the servo and the vacuum line stay as they are."""
+        self.gripper_z, self.gripper_v, self.gripper_a, self.lift = self.grasp_h0, 0.0, 0.0, None
+        self.object_z = self.object_v = self.slide = self.shear = self.peak_normal = 0.0
+        self.sticking, self.lifted, self.dropped, self.crushed = True, False, False, False
+        self.stiffness = self.spec.stiffness_n_per_m
+        self._width_key = None
+
     def start_lift(self, height_m: float = 0.10, speed_m_s: float = 0.10, accel_m_s2: float = 2.0) -> None:
         """The arm lifts the gripper by height_m (trapezoidal profile)."""
         self.lift = Lift(self.gripper_z, self.gripper_z + height_m, speed_m_s, accel_m_s2)

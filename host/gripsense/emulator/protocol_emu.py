@@ -10,7 +10,9 @@ a prompt would advance a stepped clock.
 Options: object (ball, bottle, paper_cup, box, wooden_block), seed, mu, mass (kg), present (0/1:
 an object between the jaws), ideal (0/1: sensors without spread, noise, hysteresis, drift),
 pressure (0/1: pressure sensor fitted), autolift (0/1, default 1: the world lifts the gripper by
-0.1 m when the firmware accepts grip_lift; with 0 move it yourself), eeprom (a JSON file that keeps config_save across runs),
+0.1 m when the firmware accepts grip_lift; with 0 move it yourself), restock (0/1, default 0: each
+grip_close after the object was let go finds a fresh one between the jaws, as a clearing run's next
+object), eeprom (a JSON file that keeps config_save across runs),
 time (stepped | realtime: the clock), speed (real-time factor).
 
 The stepped clock: simulated time stands still until the caller advances it through the port
@@ -34,8 +36,10 @@ from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 from gripsense.emulator.board import BoardOptions, EmulatedBoard
 from gripsense.errors import InputError
 
-OPTIONS = ("object", "seed", "mu", "mass", "present", "ideal", "pressure", "autolift", "eeprom", "time", "speed")
-USAGE = ("emu://?object=NAME&seed=N&mu=F&mass=KG&present=0|1&ideal=0|1&pressure=0|1&autolift=0|1&eeprom=PATH"
+OPTIONS = ("object", "seed", "mu", "mass", "present", "ideal", "pressure", "autolift", "restock", "eeprom", "time",
+           "speed")
+USAGE = ("emu://?object=NAME&seed=N&mu=F&mass=KG&present=0|1&ideal=0|1&pressure=0|1&autolift=0|1&restock=0|1"
+         "&eeprom=PATH"
          "&time=stepped|realtime&speed=F")
 
 
@@ -62,11 +66,11 @@ def parse_url(url: str) -> tuple[BoardOptions, str, float]:
                 opts.mass_kg = float(value)
                 if not 0.0 < opts.mass_kg < 5.0:
                     raise ValueError(f"mass={value} kg must lie in (0, 5)")
-            elif key in ("present", "ideal", "pressure", "autolift"):
+            elif key in ("present", "ideal", "pressure", "autolift", "restock"):
                 if value not in ("0", "1"):
                     raise ValueError(f"{key}={value!r} must be 0 or 1")
                 setattr(opts, {"present": "present", "ideal": "ideal_sensors", "pressure": "pressure_sensor",
-                         "autolift": "autolift"}[key],
+                         "autolift": "autolift", "restock": "restock"}[key],
                         value == "1")
             elif key == "eeprom":
                 opts.eeprom_path = value

@@ -53,8 +53,8 @@ def check_checkpoints(grasp_model: str | None, detector: str | None) -> None:
 def check_bench_gripper(cell) -> None:
     """A bench pick needs a gripper board on a serial port that exists."""
     if cell.gripper.driver != "serial" or not cell.gripper.port:
-        raise ConfigError(f"{cell.source}: [gripper] needs driver = \"serial\" and the board's port for a bench "
-                          "pick (or run `gripsense pick --sim`)")
+        raise ConfigError(f"{cell.source}: [gripper] needs driver = \"serial\" and the board's port for the bench "
+                          "(or add --sim to run in simulation)")
     port = cell.gripper.port
     if "://" not in port and not os.path.exists(port):
         raise HardwareError(f"gripper port {port} ([gripper] port in {cell.source}) does not exist: plug in the "
