@@ -30,6 +30,10 @@ FINGER_THICKNESS_M = 0.010                # each finger with its pad, outside th
 YAW_STEPS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0, 75.0, -75.0, 90.0)
 WIDTH_STEP_M = 0.005                      # free turns this close in width count as equally narrow
 YAW_MEMORY_DEG = 20.0                     # a jaw grasp failed at this turn: try one at least this far from it
+AREA_INSIDE_M = 0.003                     # a grasp slid into the pick area ends this far inside its edge
+MAX_SLIDE_M = 0.04                        # assumption: a grasp is slid at most this far along the pads into the pick area
+MIN_BAND_POINTS = 10                      # fewer target points between the pads: no grasp there (noise)
+SLIDE_STEP_M = 0.005                      # slides this close count as equal when turns are ranked
 NO_CUP = vacuum.VacuumParams(safety_factor=1e3)   # a threshold no face reaches: the jaws' grasp
 
 
@@ -77,13 +81,20 @@ def colour_split(rgb: np.ndarray, labels: np.ndarray, count: int) -> list[np.nda
     return masks
 
 
+def colour_masks(frame, found=None) -> list[np.ndarray]:
+    """The old segmentation (the baseline of `clearing.segbench`): depth objects split at colour edges
+    only. `found`: `depth_instances(frame)`, when the caller has it."""
+    from gripsense.perception.depth_segment import depth_instances
+    found = depth_instances(frame) if found is None else found
+    return colour_split(frame.color_rgb, found.labels, found.count)
+
+
 def candidates(frame, T_base_camera, cell) -> list[Candidate]:
     """Every object in (or at the edge of) the pick area, each with its own cloud."""
-    from gripsense.perception.depth_segment import depth_instances
-    found = depth_instances(frame)
+    from gripsense.clearing.split import object_masks
     (x0, x1), (y0, y1) = cell.pick_area.x_m, cell.pick_area.y_m
     out = []
-    for k, mask in enumerate(colour_split(frame.color_rgb, found.labels, found.count), start=1):
+    for k, mask in enumerate(object_masks(frame), start=1):
         if int(mask.sum()) < MIN_MASK_PIXELS:
             continue
         # cleaned as `perceive` cleans its target's: flying pixels at depth edges would block a finger
@@ -144,25 +155,74 @@ def _turned(grasp, deg: float):
 
 @dataclass
 class JawTry:
-    """A jaw grasp turned `turn_deg` about its approach axis: the target's width there, neighbour points swept."""
+    """A jaw grasp turned `turn_deg` about its approach axis (and slid `slide_m` along the pads into
+    the pick area): the target's width there, neighbour points swept."""
 
     grasp: object
     turn_deg: float
     width_m: float
     blocked: int
+    slide_m: float = 0.0
 
 
-def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_yaws: list[float]) -> list[JawTry]:
+def _centred(grasp, cloud: np.ndarray, jaw):
+    """`grasp` moved along its closing axis to the middle of the target's points between the pads
+    (after a slide the pads would otherwise meet the target off-centre: one finger on it); None when
+    no point of the target is there."""
+    from gripsense.arm.pose import Pose
+    local = grasp.inverse().apply(cloud)
+    band = (np.abs(local[:, 0]) <= jaw.pad_width_m / 2) & (np.abs(local[:, 2]) <= jaw.pad_height_m / 2)
+    if int(band.sum()) < MIN_BAND_POINTS:
+        return None
+    shift = (local[band, 1].max() + local[band, 1].min()) / 2
+    return Pose(grasp.position_m + shift * grasp.rotation.as_matrix()[:, 1], grasp.rotation)
+
+
+def slid_inside(grasp, cloud: np.ndarray, pick_area, jaw):
+    """A grasp outside the pick area (which the planner refuses) slid along the pads' width axis
+    (along a long object, round a lying cup's body from its rim) by the least that brings it
+    AREA_INSIDE_M inside, then centred on the target between the pads; (grasp, slide) or None when
+    no slide along that axis gets it in or nothing of the target is there. A grasp inside is kept."""
+    if _in_area(grasp.position_m, pick_area):
+        return grasp, 0.0
+    along = grasp.rotation.as_matrix()[:, 0]
+    lo, hi = -np.inf, np.inf              # the slides s that put position + s * along inside, per axis
+    for v, a, (b0, b1) in zip(grasp.position_m[:2], along[:2], (pick_area.x_m, pick_area.y_m)):
+        b0, b1 = b0 + AREA_INSIDE_M, b1 - AREA_INSIDE_M
+        if abs(a) < 1e-6:
+            if not b0 <= v <= b1:
+                return None
+            continue
+        s0, s1 = sorted(((b0 - v) / a, (b1 - v) / a))
+        lo, hi = max(lo, s0), min(hi, s1)
+    if lo > hi or min(abs(lo), abs(hi)) > MAX_SLIDE_M:
+        return None
+    s = lo if abs(lo) < abs(hi) else hi
+    from gripsense.arm.pose import Pose
+    moved = _centred(Pose(grasp.position_m + s * along, grasp.rotation), cloud, jaw)
+    if moved is None or not _in_area(moved.position_m, pick_area):
+        return None
+    return moved, float(abs(s))
+
+
+def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_yaws: list[float],
+              pick_area=None) -> list[JawTry]:
     """The jaw grasp at each turn of YAW_STEPS_DEG (nearest the network's first) that the target fits
-    and that did not fail here before, with how many neighbour points its fingers would sweep."""
+    and that did not fail here before, with how many neighbour points its fingers would sweep. With
+    `pick_area`, a turn whose grasp is outside it is slid inside (`slid_inside`) or dropped."""
     out = []
     for deg in YAW_STEPS_DEG:
         if any(abs((deg - f + 90.0) % 180.0 - 90.0) < YAW_MEMORY_DEG for f in failed_yaws):
             continue
-        g = _turned(p.grasp, deg)
+        g, slide = _turned(p.grasp, deg), 0.0
+        if pick_area is not None:
+            inside = slid_inside(g, cand.cloud, pick_area, jaw)
+            if inside is None:
+                continue
+            g, slide = inside
         width = jaw_width_m(g, cand.cloud, jaw)
         if width + 2 * jaw.clearance_m <= jaw.opening_m:
-            out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw)))
+            out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw), slide))
     return out
 
 
@@ -201,24 +261,26 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
         if not options:
             skipped.append(f"{where}: no tool takes it ({mode})")
         for p in options:
-            if not _in_area(p.grasp.position_m, pick_area):
-                skipped.append(f"{where}: its {p.tool} grasp is outside the pick area (the planner grasps inside only)")
-                continue
             if p.tool == "vacuum":
+                if not _in_area(p.grasp.position_m, pick_area):
+                    skipped.append(f"{where}: its cup grasp is outside the pick area (the planner grasps inside only)")
+                    continue
                 if any(t == "vacuum" for t, _ in tried):
                     skipped.append(f"{where}: the cup failed there before")
                     continue
                 return Choice(cand, p, p.tool, 0.0, skipped)
-            tries = jaw_tries(p, cand, others, jaw, [d for t, d in tried if t == "parallel"])
-            # of the free turns the narrowest (the jaws across a box's faces, not its corners), then the nearest
+            tries = jaw_tries(p, cand, others, jaw, [d for t, d in tried if t == "parallel"], pick_area)
+            # of the free turns the least slid into the pick area, then the narrowest (the jaws across
+            # a box's faces, not its corners), then the nearest
             free = sorted((t for t in tries if t.blocked < BLOCKING_POINTS),
-                          key=lambda t: (round(t.width_m / WIDTH_STEP_M), abs(t.turn_deg)))
+                          key=lambda t: (round(t.slide_m / SLIDE_STEP_M), round(t.width_m / WIDTH_STEP_M),
+                                         abs(t.turn_deg)))
             if free:
                 t = free[0]
                 return Choice(cand, _with_grasp(p, t.grasp, t.turn_deg, t.width_m), p.tool, t.turn_deg, skipped)
             if not tries:
                 skipped.append(f"{where}: " + ("the jaws failed here before at every turn that fits" if tried
-                                               else "too wide for the jaws at every turn"))
+                                               else "too wide for the jaws, or outside the pick area, at every turn"))
                 continue
             best = min(tries, key=lambda t: t.blocked)
             skipped.append(f"{where}: a finger would sweep a neighbour at every turn ({best.blocked} points at least)")
