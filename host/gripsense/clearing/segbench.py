@@ -15,7 +15,7 @@ are scored against the render's owner map (which body each pixel shows). Per vis
 `extra` counts segments that are mostly table or no object's (noise read as an object).
 `--one-colour` paints every object of the same scenes one colour (`one_colour`), so touching objects
 differ by shape alone (three paper cups). `--cache DIR` keeps each generated scene (its scene file)
-and captured view (a pickle), so reruns skip the MuJoCo drop.
+and captured view (pickles), so reruns skip the MuJoCo drop.
 """
 
 from __future__ import annotations
@@ -42,14 +42,16 @@ ONE_COLOUR_RGB = (200, 200, 205)   # --one-colour: every object painted this (wh
 
 
 def _scene(seed: int, n: int, cell, cache: Path | None):
-    from gripsense.clearing.scene import generate_scene, load_scene, save_scene
-    path = cache / f"scene-{seed}-{n}.json" if cache is not None else None
+    """Generated scene `seed` (kept as a pickle: a small pick area may leave fewer objects than a
+    scene file takes)."""
+    from gripsense.clearing.scene import generate_scene
+    path = cache / f"scene-{seed}-{n}.pkl" if cache is not None else None
     if path is not None and path.exists():
-        return load_scene(path)
+        return pickle.loads(path.read_bytes())
     scene = generate_scene(n, seed, cell)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        save_scene(scene, path)
+        path.write_bytes(pickle.dumps(scene))
     return scene
 
 
