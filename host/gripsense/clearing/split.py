@@ -1,28 +1,37 @@
 """Touching objects of one colour and one height, split by their outline's shape (issue 16).
 
-The depth segmenter cuts at depth edges and creases, `choose.colour_split` at colour edges; two
-paper cups standing side by side have neither between them, and read as one object too wide for
-the jaws. Seen from above, though, touching objects meet at a neck: the outline of two discs
-side by side narrows where they touch. So each segment is cut into the basins of its distance
-transform (the distance of each pixel to the segment's outline: one peak per round part), and
-two neighbouring basins are put back together unless the border between them is a neck,
-narrower than NECK_RATIO of the smaller basin's widest inscribed disc. A convex outline has no neck, so
-one object never splits whatever its shading (a box's lit and shaded faces), its length (a lying
-bottle: its basins meet across its whole width) or its rim and inside (a cup's outline is its
-rim's); a bottle's neck is as wide as the neck's own inscribed disc, so it stays on its body.
+The depth segmenter cuts at depth edges and creases, `choose.colour_split` at colour edges; paper
+cups standing rim to rim have neither between them, and read as one object too wide for the
+jaws. Seen from above, though, touching objects meet at a neck: the outline of two discs side
+by side narrows where they touch. Each segment's outline (`_core`: its pixels above FLOOR_SHARE
+of its top, holes filled, so a cup is a disc, not a ring, and the table the segmenter took
+between cups drops out) is cut where it has a neck (`_bodies`): raising a level through its
+distance transform (each pixel's distance to the outline), the parts above the level fall apart
+at a neck narrower than twice the level; each part whose widest inscribed disc is at least
+1 / NECK_RATIO times wider than the neck is a body, and the bodies are grown back down the
+distance transform level by level (a watershed), so the cut runs through the neck. A cut is
+kept only where every piece is nearly convex (MIN_SOLIDITY): a partly hidden object (a crescent
+round a ball in front of it) has a neck of its own, a whole object seen from above does not.
 
-What a neck cannot separate: objects whose outlines together stay convex (two boxes of one
-height pressed face to face, with no colour or depth edge between them).
+A convex outline has no neck, so one object never splits, whatever its shading (a box's lit
+and shaded faces), its length (a lying bottle), or its rim and inside; a bottle's neck is no
+wider than its own inscribed disc, so it is no body and stays on the bottle. Whatever lies
+outside the outline (floors, the table between cups, pixels without depth) goes to the nearest
+piece.
+
+What a neck cannot separate: objects whose outlines together stay nearly convex (two boxes of
+one height face to face; a block lying on a box of its colour).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-NECK_RATIO = 0.8          # a border narrower than this share of the smaller basin's widest disc is a neck
-MIN_PIECE_PX = 150        # a piece smaller than this (the depth segmenter's min_area_px) joins its neighbour
-MIN_PEAK_PX = 4.0         # basins round peaks of the distance transform at least this far inside (px):
-                          # thinner parts (a pen lying, 7 px at 0.45 m) have no basin of their own
+NECK_RATIO = 0.8          # a neck is at most this share of the narrower body's widest disc (three cups
+                          # in a triangle, seen obliquely: 0.78; tuned on scenes 0-19 and four by hand)
+MIN_PIECE_PX = 150        # a cut leaving a piece smaller than this (the depth segmenter's min_area_px) is no cut
+MIN_PEAK_PX = 4.0         # a body reaches at least this far inside (px): thinner parts (a pen lying,
+                          # 7 px across at 0.45 m) are never bodies of their own
 FLOOR_SHARE = 0.25        # assumption: an object's outline is its pixels above this share of its top
                           # (a cup's floor, 1 cm up in a 9.5 cm cup, is not its outline)
 MIN_SOLIDITY = 0.85       # assumption: each piece of a split is this convex (a disc, a box's top: 0.95-1)
