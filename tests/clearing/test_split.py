@@ -80,3 +80,22 @@ def test_touching_paper_cups_of_one_colour_in_the_world_are_separated():
     frame, _, owner, _ = view_of(scene, load_cell(None), seed=0)
     assert score(colour_masks(frame), owner)["merged"] == 3
     assert score(object_masks(frame), owner)["correct"] == 3
+
+
+def test_segbench_scores_each_object_correct_merged_split_or_missed():
+    from gripsense.clearing.segbench import score
+    owner = np.zeros((40, 100), np.int32)
+    owner[5:35, 0:20], owner[5:35, 25:45], owner[5:35, 50:70], owner[5:35, 75:95] = 1, 2, 3, 4
+    both = (owner == 1) | (owner == 2)                                     # 1 and 2 in one segment
+    halves = [(owner == 3) & (np.arange(100) < 60), (owner == 3) & (np.arange(100) >= 60)]
+    r = score([both] + halves + [owner == 4], owner)
+    assert r["per_object"] == {1: "merged", 2: "merged", 3: "split", 4: "correct"}
+    assert score([owner == 4], owner)["per_object"][1] == "missed"
+    assert score([np.zeros_like(both) | (owner == 0)], owner)["extra"] == 1
+
+
+def test_segbench_bad_seeds_say_one_line(capsys):
+    from gripsense.clearing.segbench import main
+    assert main(["--seeds", "a-b"]) == 2
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "--seeds" in out

@@ -7,8 +7,9 @@
 are scored against the render's owner map (which body each pixel shows). Per visible object
 (at least `MIN_VISIBLE_PX` pixels of it in view), in this order:
 
-- correct: one segment has IoU >= 0.5 with it;
-- merged: a segment holds at least half of it, but with as much of other objects (IoU < 0.5);
+- correct: one segment has IoU > 0.5 with it (strictly: a segment holding two objects of one size
+  has IoU 0.5 with each, and is no match for either; above 0.5 a segment matches one object at most);
+- merged: a segment holds at least half of it and at least half of another object;
 - split: the segments that are mostly it (>= half their pixels) together hold at least half of it;
 - missed: otherwise (no segment holds half of it).
 
@@ -97,16 +98,18 @@ def score(masks: list[np.ndarray], owner: np.ndarray) -> dict:
     # overlap[s, k + 1]: pixels of segment s showing body k (k = -1 nothing, 0 table)
     overlap = np.array([np.bincount(owner[m] + 1, minlength=n_obj) for m in masks]).reshape(len(masks), n_obj)
     sizes = overlap.sum(axis=1)
+    areas = np.array([int((owner == k).sum()) for k in ids])
+    halves = overlap[:, np.array(ids, int) + 1] * 2 >= areas if ids else np.zeros((len(masks), 0), bool)
     counts = dict.fromkeys(OUTCOMES, 0)
     per_object = {}
     for k in ids:
-        area = int((owner == k).sum())
+        area = int(areas[ids.index(k)])
         inter = overlap[:, k + 1]
         iou = inter / np.maximum(sizes + area - inter, 1)
         mostly = inter * 2 >= sizes
-        if (iou >= IOU_CORRECT).any():
+        if (iou > IOU_CORRECT).any():
             outcome = "correct"
-        elif (inter * 2 >= area).any():
+        elif (halves[:, ids.index(k)] & (halves.sum(axis=1) > 1)).any():
             outcome = "merged"
         elif inter[mostly].sum() * 2 >= area:
             outcome = "split"
