@@ -130,9 +130,13 @@ def _options(frame, T, cand: Candidate, mode: str, jaw) -> list[Perception]:
 
 
 def jaw_width_m(grasp, cloud: np.ndarray, jaw) -> float:
-    """How wide the target is between the pads at `grasp`: its points in the pads' band, across y."""
+    """How wide the target is between the fingers at `grasp`: its points across the pads' width, from
+    the tips up to the palm (the open fingers pass all of it coming down), across y. Only the pads'
+    own band would see nothing of a box seen from above (its top lies above the pads), and a
+    width of 0 fits any turn: the fingers then came down on a box longer than the opening."""
     local = grasp.inverse().apply(cloud)
-    band = (np.abs(local[:, 0]) <= jaw.pad_width_m / 2) & (np.abs(local[:, 2]) <= jaw.pad_height_m / 2)
+    tip = jaw.pad_height_m / 2 + jaw.tip_below_pad_m
+    band = (np.abs(local[:, 0]) <= jaw.pad_width_m / 2) & (local[:, 2] <= tip) & (local[:, 2] >= -jaw.palm_above_tcp_m)
     return float(2 * np.max(np.abs(local[band, 1]))) if band.any() else 0.0
 
 

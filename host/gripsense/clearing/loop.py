@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.clearing import choose as ch
-from gripsense.clearing.place import PlaceArea, outline
+from gripsense.clearing.place import PlaceArea, fingers_outline, outline, support_height_m
 from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
 from gripsense.errors import GripsenseError, HardwareError, InputError
@@ -101,6 +101,7 @@ class _State:
     no_room: list = field(default_factory=list)      # middles of objects the place area has no room for
     pictures: dict = field(default_factory=dict)
     unplanned: int = 0
+    crushed: set = field(default_factory=set)        # scene ids of crushed objects: left where they are, never tried again
 
 
 def run_clear(scene: ClutterScene, opts: ClearOptions, on_attempt=None) -> ClearResult:
@@ -148,9 +149,9 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         frame, T, owner = _capture(rig, popts, say)
         state.pictures.setdefault("before", frame.color_rgb)
         state.pictures["after"] = frame.color_rgb
-        cands = ch.candidates(frame, T, cell)
+        cands = _not_crushed(ch.candidates(frame, T, cell), owner, rig, state, say)
         if not cands:
-            result.stopped_because = "the pick area is empty"
+            result.stopped_because = ("only crushed objects are left" if state.crushed else "the pick area is empty")
             return
         choice = ch.choose(frame, T, cands, state.failures, opts.mode, cell.gripper.jaw(), cell.pick_area,
                            state.no_room)
@@ -160,12 +161,13 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
         k = _which(owner, choice.candidate.mask, rig)
-        slot = state.area.find_slot(outline(choice.perception.cloud, choice.perception.grasp.position_m))
+        slot = state.area.find_slot(_footprint(choice, cell))
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
             continue
-        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir)
+        base_z = support_height_m(_scene_cloud(frame, T), choice.perception.cloud)
+        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg))
@@ -177,6 +179,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
                 return
             continue                     # nothing moved: not an attempt
         state.unplanned = 0
+        if attempt.crushed:
+            state.crushed.add(k)
         result.attempt_list.append(attempt)
         result.attempts += 1
         result.successes += int(attempt.success)
@@ -190,12 +194,45 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
     result.stopped_because = f"{limit} attempts spent"
 
 
+def _footprint(choice: ch.Choice, cell) -> np.ndarray:
+    """What the set-down needs free at the slot, relative to the grasp: the object's outline
+    (dilated), and for the jaws the open fingers, which come down beside it and open there."""
+    p = choice.perception
+    own = outline(p.cloud, p.grasp.position_m)
+    if p.tool != "parallel":
+        return own
+    return np.unique(np.vstack([own, fingers_outline(p.grasp, cell.gripper.jaw())]).round(6), axis=0)
+
+
 def _capture(rig, popts, say):
     from gripsense.camera.mount import camera_pose
     _go_initial(rig, popts, say)
     T = camera_pose(rig.arm.get_flange_pose().as_matrix(), rig.T_flange_camera)
     render = rig.camera(T).capture_render()
     return render.frame, T, render.owner
+
+
+def _not_crushed(cands: list, owner: np.ndarray, rig, state: _State, say) -> list:
+    """The candidates less the objects crushed earlier in the run: a damaged object is left where
+    it lies, reported, and counts as not cleared (another grip would only damage it more)."""
+    if not state.crushed:
+        return cands
+    keep = []
+    for c in cands:
+        k = _which(owner, c.mask, rig)
+        if k in state.crushed:
+            say(f"passed over: {rig.scene.objects[k].name}: crushed in an earlier attempt, left where it lies")
+        else:
+            keep.append(c)
+    return keep
+
+
+def _scene_cloud(frame, T_base_camera) -> np.ndarray:
+    """Every valid depth pixel of the capture as base-frame points (voxelled as the objects' clouds)."""
+    from gripsense.pipeline.perceive import CLOUD_VOXEL_M
+    from gripsense.perception.pointcloud import object_cloud, voxel_downsample
+    return voxel_downsample(object_cloud(frame, np.isfinite(frame.depth_m) & (frame.depth_m > 0), T_base_camera),
+                            CLOUD_VOXEL_M)
 
 
 def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
@@ -207,8 +244,10 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
     return rig.order[int(np.bincount(hits).argmax()) - 1]
 
 
-def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir) -> Attempt:
-    """One pick of scene object k with the chosen grasp, set down at `slot`."""
+def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
+             base_z_m: float = 0.0) -> Attempt:
+    """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
+    above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there."""
     p = choice.perception
     rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0))
     obj = rig.scene.objects[k]
@@ -217,11 +256,8 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     progress = Progress(True)
     t_start = rig.clock.now()
     try:
-        # set down as `pick` sets down: at the grasp's height above the table. An object lifted off
-        # another is released that much higher (a drop of at most scene.MAX_REST_HEIGHT_M): its base
-        # height from the cloud (its lowest seen point) would press an upright object, whose lower
-        # sides it hides itself, into the table
-        _execute(rig, rig.cell, p, popts, result, progress)
+        result.grasp_pose["support_height_m"] = round(base_z_m, 4)
+        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)

@@ -84,3 +84,61 @@ def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
     disc = np.array([(a, b) for a in range(-r, r + 1) for b in range(-r, r + 1) if a * a + b * b <= r * r])
     grown = np.unique((rel[:, None, :] + disc[None, :, :]).reshape(-1, 2), axis=0)
     return grown * CELL_M
+
+
+# What an object rests on, from the scene cloud: the heights of what lies just outside its seen
+# outline (a ring SUPPORT_RING_M wide, SUPPORT_GAP_M out: depth noise at its own edge stays out),
+# a low percentile of them (a taller neighbour beside it is not what it stands on; the table or
+# the pile's top beneath its lower edge is), and never above its own lowest seen point.
+SUPPORT_GAP_M = 0.005
+SUPPORT_RING_M = 0.015
+SUPPORT_PERCENTILE = 10.0
+SUPPORT_MIN_POINTS = 10
+
+
+def support_height_m(scene_cloud: np.ndarray, target_cloud: np.ndarray) -> float:
+    """The height above the table (base frame, table z = 0) of what the target rests on: 0 on the
+    table, a pile's top under an object lifted off it. Set down at the grasp's height above this,
+    the object meets the table instead of falling from the pile's height."""
+    target = np.asarray(target_cloud, float)
+    scene = np.asarray(scene_cloud, float)
+    if len(target) == 0 or len(scene) == 0:
+        return 0.0
+    from scipy.ndimage import binary_dilation
+    pad = int(np.ceil((SUPPORT_GAP_M + SUPPORT_RING_M) / CELL_M)) + 1
+    lo = np.floor(target[:, :2].min(axis=0) / CELL_M).astype(int) - pad
+    own = np.zeros(tuple(np.ceil(target[:, :2].max(axis=0) / CELL_M).astype(int) - lo + pad + 1), bool)
+    ij = np.round(target[:, :2] / CELL_M).astype(int) - lo
+    own[ij[:, 0], ij[:, 1]] = True
+    inner = binary_dilation(own, _disc(SUPPORT_GAP_M))
+    ring = binary_dilation(own, _disc(SUPPORT_GAP_M + SUPPORT_RING_M)) & ~inner
+    ij = np.round(scene[:, :2] / CELL_M).astype(int) - lo
+    inside = np.all((ij >= 0) & (ij < ring.shape), axis=1)
+    near = np.zeros(len(scene), bool)
+    near[inside] = ring[ij[inside, 0], ij[inside, 1]]
+    if near.sum() < SUPPORT_MIN_POINTS:
+        return 0.0
+    height = float(np.percentile(scene[near, 2], SUPPORT_PERCENTILE))
+    lowest_own = float(np.percentile(target[:, 2], 1.0))
+    return float(np.clip(height, 0.0, max(lowest_own, 0.0)))
+
+
+def _disc(radius_m: float) -> np.ndarray:
+    r = int(np.ceil(radius_m / CELL_M))
+    a = np.arange(-r, r + 1)
+    return a[:, None] ** 2 + a[None, :] ** 2 <= r * r
+
+
+def fingers_outline(grasp, jaw) -> np.ndarray:
+    """Where the open fingers stand at the release, relative to the grasp (x, y) on a CELL_M raster:
+    across the pads' width (with the jaws' clearance), out to the open fingers' backs. They come
+    down beside the object and open there, so a neighbour placed within it is knocked away."""
+    from gripsense.clearing.choose import FINGER_THICKNESS_M
+    half_x = jaw.pad_width_m / 2 + jaw.clearance_m
+    half_y = jaw.opening_m / 2 + FINGER_THICKNESS_M
+    u = np.arange(-half_x, half_x + 1e-9, CELL_M / 2)
+    v = np.arange(-half_y, half_y + 1e-9, CELL_M / 2)
+    U, V = np.meshgrid(u, v, indexing="ij")
+    R = grasp.rotation.as_matrix()
+    xy = U.ravel()[:, None] * R[:2, 0] + V.ravel()[:, None] * R[:2, 1]
+    return np.unique(np.round(xy / CELL_M).astype(int), axis=0) * CELL_M

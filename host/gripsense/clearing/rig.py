@@ -19,6 +19,17 @@ from gripsense.clearing.scene import ClutterScene, middle_xy, set_object_pose
 from gripsense.pipeline.scenario import Scenario
 from gripsense.pipeline.world_rig import WorldRig, axis_elevation_rad
 
+# The attempt is judged once its object has come to rest (a ball set down can roll on after the
+# arm has gone): at rest means its centre moves slower than REST_SPEED_M_S and it turns slower
+# than REST_SPIN_RAD_S, over REST_HOLD_S on end. Simulated time passes on the run's clock (and
+# counts in picks per hour) in REST_STEP_S steps, at most REST_MAX_S: an object still moving
+# then (rolling off the table) is judged where it is.
+REST_SPEED_M_S = 0.002
+REST_SPIN_RAD_S = 0.05
+REST_HOLD_S = 0.1
+REST_STEP_S = 0.05
+REST_MAX_S = 5.0
+
 
 class ClutterScenario(Scenario):
     """One scene object as the rig's trial: a settled pose in clutter has no rest pose to keep, and
@@ -84,6 +95,36 @@ class ClearingRig(WorldRig):
         self._build_world(self._world_tool)
         self._start_elevation_rad = axis_elevation_rad(self.poses[k])
         self._attach()
+
+    def _begin_trial(self) -> None:
+        super()._begin_trial()
+        self.settled_s: float | None = None        # how long the judge waited for the object to rest
+
+    def target_moving(self) -> bool:
+        """The target's centre or its turn is faster than at rest (REST_SPEED_M_S, REST_SPIN_RAD_S)."""
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(self.world.model, self.world.data, mujoco.mjtObj.mjOBJ_BODY,
+                                 self.world._target_body, v, 0)
+        return float(np.linalg.norm(v[3:])) > REST_SPEED_M_S or float(np.linalg.norm(v[:3])) > REST_SPIN_RAD_S
+
+    def settle(self) -> float:
+        """Let the run's clock (and the world) run until the target has rested REST_HOLD_S, at most
+        REST_MAX_S; returns the seconds waited."""
+        waited = still = 0.0
+        while waited < REST_MAX_S and still < REST_HOLD_S:
+            self.clock.wait(REST_STEP_S)
+            waited += REST_STEP_S
+            still = still + REST_STEP_S if not self.target_moving() else 0.0
+        return waited
+
+    def outcome(self) -> dict:
+        """The world's verdict once the target has come to rest (`settle`, once per attempt)."""
+        if self.world is not None and self.tool is not None and self.settled_s is None:
+            self.settled_s = self.settle()
+        out = super().outcome()
+        if out and self.settled_s is not None:
+            out["settled_s"] = round(self.settled_s, 3)
+        return out
 
     def _rest_failure(self, final) -> list[str]:
         # out of clutter an object cannot rest as it started (leaning on a neighbour): the place

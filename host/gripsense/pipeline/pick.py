@@ -275,15 +275,19 @@ def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
     return T_new, rig.camera(T_new).capture()
 
 
-def _execute(rig, cell, p: Perception, opts, result: PickResult, progress):
-    """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found)."""
+def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0):
+    """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found).
+
+    `object_base_z_m`: the height of what the object rests on (0: the table); it is set down at
+    the grasp's height above that, so one lifted off a pile meets the table at the place."""
     from gripsense.motion.execute import execute_plan
     from gripsense.motion.planner import plan_pick
     from gripsense.pipeline.gripper import GripperSession
     with timed(result.timings_s, "plan"):
         try:
             top_z = float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None
-            plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m, object_top_z_m=top_z)
+            plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m, object_top_z_m=top_z,
+                             object_base_z_m=object_base_z_m)
         except PlanError as exc:
             result.failure_reason = str(exc)
             progress(str(exc))

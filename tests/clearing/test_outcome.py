@@ -1,0 +1,136 @@
+"""What happens in and after a clearing attempt: what the object is set down from, a crushed object
+left alone, and the verdict given once the placed object has come to rest."""
+
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+
+from gripsense.clearing.place import support_height_m
+
+
+def _grid(x0, x1, y0, y1, z, step=0.004) -> np.ndarray:
+    xs, ys = np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return np.c_[X.ravel(), Y.ravel(), np.full(X.size, z)]
+
+
+def _table_without(x0, x1, y0, y1) -> np.ndarray:
+    t = _grid(0.15, 0.40, -0.12, 0.12, 0.0)
+    return t[~((t[:, 0] >= x0) & (t[:, 0] <= x1) & (t[:, 1] >= y0) & (t[:, 1] <= y1))]
+
+
+def test_an_object_on_the_table_rests_at_zero_even_beside_a_taller_neighbour():
+    target = _grid(0.26, 0.30, -0.02, 0.02, 0.05)                    # a box's top, 5 cm up
+    neighbour = _grid(0.305, 0.34, -0.03, 0.03, 0.12)                # a tall one right beside it
+    scene = np.vstack([_table_without(0.26, 0.34, -0.03, 0.03), target, neighbour])
+    assert support_height_m(scene, target) == pytest.approx(0.0, abs=0.002)
+
+
+def test_an_object_lying_on_a_pile_rests_at_the_piles_top():
+    pile = _grid(0.23, 0.35, -0.06, 0.06, 0.04)                      # a 4 cm box under it, wider than it
+    target = _grid(0.27, 0.31, -0.02, 0.02, 0.07)                    # 3 cm tall, on the pile
+    scene = np.vstack([_table_without(0.23, 0.35, -0.06, 0.06), pile[~_over(pile, target)], target])
+    assert support_height_m(scene, target) == pytest.approx(0.04, abs=0.003)
+
+
+def test_the_support_is_never_above_the_objects_own_lowest_point():
+    target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.03), _grid(0.27, 0.31, -0.02, -0.02, 0.01)])
+    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.05)                      # walls round it, higher than its foot
+    scene = np.vstack([ring[~_over(ring, target)], target])
+    assert support_height_m(scene, target) <= 0.0101
+
+
+def _over(points, target) -> np.ndarray:
+    lo, hi = target[:, :2].min(axis=0), target[:, :2].max(axis=0)
+    return np.all((points[:, :2] >= lo - 1e-9) & (points[:, :2] <= hi + 1e-9), axis=1)
+
+
+def test_a_box_seen_only_from_above_is_too_long_for_the_jaws_along_its_length():
+    """The box that was crushed: lying, 12 x 9 cm, its cloud only its top (6 cm up), the grasp at its
+    middle height. Along its 12 cm the open fingers (10 cm) come down on it: no jaw grasp there."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.choose import jaw_tries
+    from gripsense.grasp.fit import JawGeometry
+    from gripsense.world.world import down_rotation
+    from scipy.spatial.transform import Rotation
+    jaw = JawGeometry()
+    top = _grid(0.30 - 0.045, 0.30 + 0.045, -0.06, 0.06, 0.06)           # 9 cm along x, 12 cm along y
+    grasp = Pose(np.array([0.30, 0.0, 0.03]), Rotation.from_matrix(down_rotation(0.0)))   # closes along y
+    p, cand = SimpleNamespace(grasp=grasp), SimpleNamespace(cloud=top)
+    turns = {t.turn_deg: t.width_m for t in jaw_tries(p, cand, np.zeros((0, 3)), jaw, [])}
+    assert 0.0 not in turns, "across its 12 cm length the fingers land on the box"
+    assert 90.0 in turns and turns[90.0] == pytest.approx(0.09, abs=0.005), "across its 9 cm the jaws fit"
+
+
+def test_a_jaw_set_down_keeps_its_open_fingers_off_what_was_placed_before():
+    """Seed 3's ball, placed, was knocked 18 cm away by the fingers opening round the next object:
+    the slot's footprint holds the open fingers, not only the object's outline."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.loop import _footprint
+    from gripsense.clearing.place import CELL_M, PlaceArea, fingers_outline, outline
+    from gripsense.config.cell import load_cell
+    from gripsense.world.world import down_rotation
+    from scipy.spatial.transform import Rotation
+    cell = load_cell(None)
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)                 # a 3 cm cube's top, round the grasp
+    grasp = Pose(np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(down_rotation(0.0)))
+    choice = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="parallel"))
+    area = PlaceArea(cell)
+    first = area.find_slot(_footprint(choice, cell))
+    area.take(outline(cube, (0.0, 0.0), gap_m=0.0), first)
+    second = area.find_slot(_footprint(choice, cell))
+    placed = first + outline(cube, (0.0, 0.0), gap_m=0.0)
+    fingers = second + fingers_outline(grasp, cell.gripper.jaw())
+    gap = np.min(np.linalg.norm(placed[:, None, :] - fingers[None, :, :], axis=2))
+    assert gap >= CELL_M, "the next object's open fingers come down beside it, not on the one placed first"
+    cup = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="vacuum"))
+    assert len(_footprint(cup, cell)) < len(_footprint(choice, cell)), "the cup has no fingers to make room for"
+
+
+def test_a_crushed_object_is_passed_over_and_never_tried_again():
+    from gripsense.clearing.loop import _not_crushed, _State
+    owner = np.zeros((4, 4), int)
+    owner[:2], owner[2:] = 1, 2                                      # world bodies 1 and 2 (scene objects 0, 1)
+    masks = [owner == 1, owner == 2]
+    cands = [SimpleNamespace(mask=m) for m in masks]
+    rig = SimpleNamespace(order=[0, 1], scene=SimpleNamespace(objects=[SimpleNamespace(name="box"),
+                                                                       SimpleNamespace(name="ball")]))
+    state, said = _State(area=None), []
+    assert _not_crushed(cands, owner, rig, state, said.append) == cands
+    state.crushed.add(0)
+    assert _not_crushed(cands, owner, rig, state, said.append) == [cands[1]]
+    assert said == ["passed over: box: crushed in an earlier attempt, left where it lies"]
+
+
+def test_the_attempt_is_judged_once_the_placed_object_has_come_to_rest():
+    """A ball still rolling when the arm is back is judged where it stops, on the run's clock."""
+    from contextlib import ExitStack
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.rig import ClearingRig
+    from gripsense.clearing.scene import ClutterObject, ClutterScene
+    from gripsense.config.cell import load_cell
+    from gripsense.objects import get_object
+    spec = get_object("ball")
+    T = Placement(spec, 0.28, 0.0).T_base_object
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
+    scene = ClutterScene(None, (ClutterObject(0, spec, "upright", tuple(T[:3, 3]), tuple(q)),))
+    with ExitStack() as stack:
+        rig = ClearingRig(load_cell(None), scene, stack)
+        rig.begin_attempt(0, (0.28, 0.0, 0.0))
+        rig.tool = "parallel"
+        w = rig.world
+        body = w._target_body
+        dof = int(w.model.jnt_dofadr[w.model.body_jntadr[body]])
+        w.data.qvel[dof:dof + 3] = (0.0, 0.15, 0.0)                # rolling off along y
+        mujoco.mj_forward(w.model, w.data)
+        t0 = rig.clock.now()
+        out = rig.outcome()
+        v = np.zeros(6)
+        mujoco.mj_forward(w.model, w.data)
+        mujoco.mj_objectVelocity(w.model, w.data, mujoco.mjtObj.mjOBJ_BODY, body, v, 0)
+        assert np.linalg.norm(v[3:]) < 0.005, "judged while it still rolls"
+        assert rig.clock.now() - t0 == pytest.approx(out["settled_s"], abs=0.01) and out["settled_s"] > 0.1
+        assert out["place_error_m"] > 0.03, "where it stopped rolling, not where it was let go"
