@@ -16,35 +16,51 @@ def _grid(x0, x1, y0, y1, z, step=0.004) -> np.ndarray:
     return np.c_[X.ravel(), Y.ravel(), np.full(X.size, z)]
 
 
-def _table_without(x0, x1, y0, y1) -> np.ndarray:
-    t = _grid(0.15, 0.40, -0.12, 0.12, 0.0)
-    return t[~((t[:, 0] >= x0) & (t[:, 0] <= x1) & (t[:, 1] >= y0) & (t[:, 1] <= y1))]
+def _seen(placements, on_top=None):
+    """What the camera sees of objects in the MuJoCo world from 40 cm up, looking down obliquely:
+    (frame, T_base_camera, the target's mask, the target's cloud). `on_top`: (index, z) lifts one."""
+    from gripsense.camera.synthetic import overhead_view
+    from gripsense.clearing.scene import set_object_pose
+    from gripsense.perception.pointcloud import object_cloud
+    from gripsense.world.camera import WorldCamera
+    from gripsense.world.world import World
+    w = World(placements[0], others=placements[1:], tcp_pos=(0.0, -0.5, 0.5), seed=0)
+    if on_top is not None:
+        i, z = on_top
+        T = w.object_pose(i)
+        T[2, 3] += z
+        set_object_pose(w, i, T)
+        mujoco.mj_forward(w.model, w.data)
+    T_cam = overhead_view(0.28, 0.0, 0.40, tilt_rad=0.3)
+    render = WorldCamera(w, T_cam, seed=0).capture_render()
+    mask = render.owner == 1
+    return render.frame, T_cam, mask, object_cloud(render.frame, mask, T_cam)
 
 
 def test_an_object_on_the_table_rests_at_zero_even_beside_a_taller_neighbour():
-    target = _grid(0.26, 0.30, -0.02, 0.02, 0.05)                    # a box's top, 5 cm up
-    neighbour = _grid(0.305, 0.34, -0.03, 0.03, 0.12)                # a tall one right beside it
-    scene = np.vstack([_table_without(0.26, 0.34, -0.03, 0.03), target, neighbour])
-    assert support_height_m(scene, target) == pytest.approx(0.0, abs=0.002)
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.place import support_ring
+    from gripsense.objects import get_object
+    frame, T, mask, cloud = _seen([Placement(get_object("ball"), 0.28, 0.0),
+                                   Placement(get_object("bottle"), 0.28, 0.075)])
+    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(0.0, abs=0.004)
 
 
 def test_an_object_lying_on_a_pile_rests_at_the_piles_top():
-    pile = _grid(0.23, 0.35, -0.06, 0.06, 0.04)                      # a 4 cm box under it, wider than it
-    target = _grid(0.27, 0.31, -0.02, 0.02, 0.07)                    # 3 cm tall, on the pile
-    scene = np.vstack([_table_without(0.23, 0.35, -0.06, 0.06), pile[~_over(pile, target)], target])
-    assert support_height_m(scene, target) == pytest.approx(0.04, abs=0.003)
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.place import support_ring
+    from gripsense.objects import get_object
+    box = get_object("box")                                        # 12 x 9 x 6 cm, flat on the table
+    frame, T, mask, cloud = _seen([Placement(get_object("wooden_block"), 0.28, 0.0, rest="lying"),
+                                   Placement(box, 0.28, 0.0)], on_top=(0, box.size_m[2]))
+    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(box.size_m[2], abs=0.006)
 
 
 def test_the_support_is_never_above_the_objects_own_lowest_point():
     target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.03), _grid(0.27, 0.31, -0.02, -0.02, 0.01)])
     ring = _grid(0.25, 0.33, -0.04, 0.04, 0.05)                      # walls round it, higher than its foot
-    scene = np.vstack([ring[~_over(ring, target)], target])
-    assert support_height_m(scene, target) <= 0.0101
-
-
-def _over(points, target) -> np.ndarray:
-    lo, hi = target[:, :2].min(axis=0), target[:, :2].max(axis=0)
-    return np.all((points[:, :2] >= lo - 1e-9) & (points[:, :2] <= hi + 1e-9), axis=1)
+    assert support_height_m(ring, target) <= 0.0101
+    assert support_height_m(ring[:3], target) == 0.0, "too few points seen round it: the table"
 
 
 def test_a_box_seen_only_from_above_is_too_long_for_the_jaws_along_its_length():

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.clearing import choose as ch
-from gripsense.clearing.place import PlaceArea, fingers_outline, outline, support_height_m
+from gripsense.clearing.place import PlaceArea, fingers_outline, outline, support_height_m, support_ring
 from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
 from gripsense.errors import GripsenseError, HardwareError, InputError
@@ -166,7 +166,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
             continue
-        base_z = support_height_m(_scene_cloud(frame, T), choice.perception.cloud)
+        base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
         attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
@@ -225,14 +225,6 @@ def _not_crushed(cands: list, owner: np.ndarray, rig, state: _State, say) -> lis
         else:
             keep.append(c)
     return keep
-
-
-def _scene_cloud(frame, T_base_camera) -> np.ndarray:
-    """Every valid depth pixel of the capture as base-frame points (voxelled as the objects' clouds)."""
-    from gripsense.pipeline.perceive import CLOUD_VOXEL_M
-    from gripsense.perception.pointcloud import object_cloud, voxel_downsample
-    return voxel_downsample(object_cloud(frame, np.isfinite(frame.depth_m) & (frame.depth_m > 0), T_base_camera),
-                            CLOUD_VOXEL_M)
 
 
 def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:

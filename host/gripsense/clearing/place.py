@@ -86,47 +86,50 @@ def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
     return grown * CELL_M
 
 
-# What an object rests on, from the scene cloud: the heights of what lies just outside its seen
-# outline (a ring SUPPORT_RING_M wide, SUPPORT_GAP_M out: depth noise at its own edge stays out),
-# a low percentile of them (a taller neighbour beside it is not what it stands on; the table or
-# the pile's top beneath its lower edge is), and never above its own lowest seen point.
-SUPPORT_GAP_M = 0.005
-SUPPORT_RING_M = 0.015
+# What an object rests on, from the scene: what the camera sees just beyond the object's silhouette
+# (a ring of pixels SUPPORT_RING_PX wide, SUPPORT_GAP_PX out of its mask: its own edge pixels stay
+# out; only its half towards the camera, as the other half sees past the object's top onto the
+# table behind what it stands on), as base-frame heights; a low percentile of them (a taller neighbour beside it is not what
+# it stands on; the table or the pile's top beneath its lower edge is), never above its own lowest
+# seen point. A ring taken from the cleaned cloud's outline instead holds the object's own edge
+# points (the cleaning removes them): 1-2 cm for a ball on the bare table in a trial run.
+SUPPORT_GAP_PX = 3
+SUPPORT_RING_PX = 12
 SUPPORT_PERCENTILE = 10.0
 SUPPORT_MIN_POINTS = 10
 
 
-def support_height_m(scene_cloud: np.ndarray, target_cloud: np.ndarray) -> float:
-    """The height above the table (base frame, table z = 0) of what the target rests on: 0 on the
-    table, a pile's top under an object lifted off it. Set down at the grasp's height above this,
-    the object meets the table instead of falling from the pile's height."""
-    target = np.asarray(target_cloud, float)
-    scene = np.asarray(scene_cloud, float)
-    if len(target) == 0 or len(scene) == 0:
+def support_ring(frame, mask: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
+    """The base-frame points the camera sees in a ring round `mask` (`support_height_m`'s input)."""
+    import cv2
+    from gripsense.perception.pointcloud import object_cloud
+    m = np.asarray(mask, np.uint8)
+    def grown(px):
+        return cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))) > 0
+    ring = grown(SUPPORT_GAP_PX + SUPPORT_RING_PX) & ~grown(SUPPORT_GAP_PX)
+    points = object_cloud(frame, ring, T_base_camera)
+    own = object_cloud(frame, np.asarray(mask, bool), T_base_camera)
+    if len(points) == 0 or len(own) == 0:
+        return points
+    # only the half of the ring towards the camera: behind the object the camera sees past its top,
+    # over whatever it stands on, onto the table (the occlusion's shadow)
+    eye = np.asarray(T_base_camera, float)[:2, 3]
+    middle = np.median(own[:, :2], axis=0)
+    return points[np.linalg.norm(points[:, :2] - eye, axis=1) < np.linalg.norm(middle - eye)]
+
+
+def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float:
+    """The height above the table (base frame, table z = 0) of what the target rests on, from the
+    points seen round it (`support_ring`): 0 on the table, a pile's top under an object lifted off
+    it. Set down at the grasp's height above this, the object meets the table instead of falling
+    from the pile's height."""
+    ring = np.asarray(ring_points, float).reshape(-1, 3)
+    target = np.asarray(target_cloud, float).reshape(-1, 3)
+    if len(ring) < SUPPORT_MIN_POINTS or len(target) == 0:
         return 0.0
-    from scipy.ndimage import binary_dilation
-    pad = int(np.ceil((SUPPORT_GAP_M + SUPPORT_RING_M) / CELL_M)) + 1
-    lo = np.floor(target[:, :2].min(axis=0) / CELL_M).astype(int) - pad
-    own = np.zeros(tuple(np.ceil(target[:, :2].max(axis=0) / CELL_M).astype(int) - lo + pad + 1), bool)
-    ij = np.round(target[:, :2] / CELL_M).astype(int) - lo
-    own[ij[:, 0], ij[:, 1]] = True
-    inner = binary_dilation(own, _disc(SUPPORT_GAP_M))
-    ring = binary_dilation(own, _disc(SUPPORT_GAP_M + SUPPORT_RING_M)) & ~inner
-    ij = np.round(scene[:, :2] / CELL_M).astype(int) - lo
-    inside = np.all((ij >= 0) & (ij < ring.shape), axis=1)
-    near = np.zeros(len(scene), bool)
-    near[inside] = ring[ij[inside, 0], ij[inside, 1]]
-    if near.sum() < SUPPORT_MIN_POINTS:
-        return 0.0
-    height = float(np.percentile(scene[near, 2], SUPPORT_PERCENTILE))
+    height = float(np.percentile(ring[:, 2], SUPPORT_PERCENTILE))
     lowest_own = float(np.percentile(target[:, 2], 1.0))
     return float(np.clip(height, 0.0, max(lowest_own, 0.0)))
-
-
-def _disc(radius_m: float) -> np.ndarray:
-    r = int(np.ceil(radius_m / CELL_M))
-    a = np.arange(-r, r + 1)
-    return a[:, None] ** 2 + a[None, :] ** 2 <= r * r
 
 
 def fingers_outline(grasp, jaw) -> np.ndarray:
