@@ -150,3 +150,18 @@ def test_the_attempt_is_judged_once_the_placed_object_has_come_to_rest():
         assert np.linalg.norm(v[3:]) < 0.005, "judged while it still rolls"
         assert rig.clock.now() - t0 == pytest.approx(out["settled_s"], abs=0.01) and out["settled_s"] > 0.1
         assert out["place_error_m"] > 0.03, "where it stopped rolling, not where it was let go"
+
+
+def test_nothing_is_set_down_where_the_camera_sees_an_object_the_run_did_not_place():
+    """Seed 2's box slid out of the pick area into the place area's edge, unplaced, and the next
+    set-down there knocked it 14 cm on: what is seen standing in the area blocks a slot too."""
+    from gripsense.clearing.place import PlaceArea, outline
+    from gripsense.config.cell import load_cell
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)
+    area = PlaceArea(load_cell(None))
+    first = area.find_slot(outline(cube, (0.0, 0.0)))
+    stray = _grid(first[0] - 0.02, first[0] + 0.02, first[1] - 0.02, first[1] + 0.02, 0.04)
+    second = area.find_slot(outline(cube, (0.0, 0.0)), seen=stray)
+    # the cube (1.5 cm half side, 1 cm gap) clear of the stray one (2 cm half side)
+    assert second is not None and np.max(np.abs(np.asarray(second) - first)) >= 0.045
+    assert np.allclose(area.find_slot(outline(cube, (0.0, 0.0))), first), "seen is for this slot only, never marked used"

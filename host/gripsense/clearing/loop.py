@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.clearing import choose as ch
-from gripsense.clearing.place import PlaceArea, fingers_outline, outline, support_height_m, support_ring
+from gripsense.clearing.place import PlaceArea, fingers_outline, outline, seen_above_table, support_height_m, support_ring
 from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
 from gripsense.errors import GripsenseError, HardwareError, InputError
@@ -161,7 +161,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
         k = _which(owner, choice.candidate.mask, rig)
-        slot = state.area.find_slot(_footprint(choice, cell))
+        slot = state.area.find_slot(_footprint(choice, cell), seen=seen_above_table(frame, T))
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")

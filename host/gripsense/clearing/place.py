@@ -58,20 +58,43 @@ class PlaceArea:
             return None
         return ij[:, 0], ij[:, 1]
 
-    def find_slot(self, outline_xy: np.ndarray) -> np.ndarray | None:
+    def find_slot(self, outline_xy: np.ndarray, seen: np.ndarray | None = None) -> np.ndarray | None:
         """The first free grasp position (bottom-left) for an object of `outline_xy` (its outline
-        relative to the grasp, dilated: `outline`); None when it fits nowhere."""
+        relative to the grasp, dilated: `outline`); None when it fits nowhere. `seen`: base-frame
+        points of whatever the camera sees standing on the table now (`seen_above_table`): their
+        cells are not free either, placed by the run or not (an object pushed out of the pick area)."""
+        used = self.used | self._cells_of(seen)
         for s in self.slots:
             cells = self._cells(outline_xy, s)
-            if cells is not None and self.usable[cells].all() and not self.used[cells].any():
+            if cells is not None and self.usable[cells].all() and not used[cells].any():
                 return s
         return None
+
+    def _cells_of(self, points: np.ndarray | None) -> np.ndarray:
+        grid = np.zeros_like(self.used)
+        if points is None or len(points) == 0:
+            return grid
+        ij = np.round((np.asarray(points, float)[:, :2] - self.origin) / CELL_M).astype(int)
+        ok = np.all((ij >= 0) & (ij < grid.shape), axis=1)
+        grid[ij[ok, 0], ij[ok, 1]] = True
+        return grid
 
     def take(self, outline_xy: np.ndarray, slot) -> None:
         cells = self._cells(outline_xy, slot)
         if cells is not None:
             self.used[cells] = True
             self.placed += 1
+
+
+SEEN_ABOVE_TABLE_M = 0.01     # a point this high above the table is something standing there (depth noise: ~1 mm)
+
+
+def seen_above_table(frame, T_base_camera) -> np.ndarray:
+    """Base-frame points of everything the capture shows standing on the table (voxelled)."""
+    from gripsense.pipeline.perceive import CLOUD_VOXEL_M
+    from gripsense.perception.pointcloud import object_cloud, voxel_downsample
+    pts = object_cloud(frame, np.isfinite(frame.depth_m) & (frame.depth_m > 0), T_base_camera)
+    return voxel_downsample(pts[pts[:, 2] > SEEN_ABOVE_TABLE_M], CLOUD_VOXEL_M)
 
 
 def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
