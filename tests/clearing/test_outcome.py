@@ -53,14 +53,24 @@ def test_an_object_lying_on_a_pile_rests_at_the_piles_top():
     box = get_object("box")                                        # 12 x 9 x 6 cm, flat on the table
     frame, T, mask, cloud = _seen([Placement(get_object("wooden_block"), 0.28, 0.0, rest="lying"),
                                    Placement(box, 0.28, 0.0)], on_top=(0, box.size_m[2]))
-    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(box.size_m[2], abs=0.006)
+    # a little low (SUPPORT_MARGIN_M: a short drop, never a press)
+    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(box.size_m[2] - 0.005, abs=0.003)
 
 
 def test_the_support_is_never_above_the_objects_own_lowest_point():
     target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.03), _grid(0.27, 0.31, -0.02, -0.02, 0.01)])
-    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.05)                      # walls round it, higher than its foot
-    assert support_height_m(ring, target) <= 0.0101
+    target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.08), _grid(0.27, 0.31, -0.02, -0.02, 0.04)])
+    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.07)                      # walls round it, higher than its foot
+    assert support_height_m(ring, target) == pytest.approx(0.04 - 0.005)
     assert support_height_m(ring[:3], target) == 0.0, "too few points seen round it: the table"
+
+
+def test_neighbours_sides_a_little_up_round_an_object_on_the_table_are_not_a_pile():
+    """In clutter the ring of an object on the table holds neighbours' sides (0.8-2.3 cm seen): set
+    down that much low, an upright bottle was pressed into the table and fell over."""
+    target = _grid(0.27, 0.31, -0.02, 0.02, 0.2)
+    ring = np.vstack([_grid(0.25, 0.33, -0.04, 0.04, 0.02)])
+    assert support_height_m(ring, target) == 0.0
 
 
 def test_a_box_seen_only_from_above_is_too_long_for_the_jaws_along_its_length():
@@ -94,15 +104,16 @@ def test_a_jaw_set_down_keeps_its_open_fingers_off_what_was_placed_before():
     grasp = Pose(np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(down_rotation(0.0)))
     choice = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="parallel"))
     area = PlaceArea(cell)
-    first = area.find_slot(_footprint(choice, cell))
+    own, fingers_around = _footprint(choice, cell)
+    first = area.find_slot(own, clear_xy=fingers_around)
     area.take(outline(cube, (0.0, 0.0), gap_m=0.0), first)
-    second = area.find_slot(_footprint(choice, cell))
+    second = area.find_slot(own, clear_xy=fingers_around)
     placed = first + outline(cube, (0.0, 0.0), gap_m=0.0)
     fingers = second + fingers_outline(grasp, cell.gripper.jaw())
     gap = np.min(np.linalg.norm(placed[:, None, :] - fingers[None, :, :], axis=2))
     assert gap >= CELL_M, "the next object's open fingers come down beside it, not on the one placed first"
     cup = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="vacuum"))
-    assert len(_footprint(cup, cell)) < len(_footprint(choice, cell)), "the cup has no fingers to make room for"
+    assert _footprint(cup, cell)[1] is None, "the cup has no fingers to make room for"
 
 
 def test_a_crushed_object_is_passed_over_and_never_tried_again():

@@ -161,7 +161,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
         k = _which(owner, choice.candidate.mask, rig)
-        slot = state.area.find_slot(_footprint(choice, cell), seen=seen_above_table(frame, T))
+        own, fingers = _footprint(choice, cell)
+        slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers)
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
@@ -194,14 +195,12 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
     result.stopped_because = f"{limit} attempts spent"
 
 
-def _footprint(choice: ch.Choice, cell) -> np.ndarray:
+def _footprint(choice: ch.Choice, cell) -> tuple[np.ndarray, np.ndarray | None]:
     """What the set-down needs free at the slot, relative to the grasp: the object's outline
     (dilated), and for the jaws the open fingers, which come down beside it and open there."""
     p = choice.perception
-    own = outline(p.cloud, p.grasp.position_m)
-    if p.tool != "parallel":
-        return own
-    return np.unique(np.vstack([own, fingers_outline(p.grasp, cell.gripper.jaw())]).round(6), axis=0)
+    fingers = fingers_outline(p.grasp, cell.gripper.jaw()) if p.tool == "parallel" else None
+    return outline(p.cloud, p.grasp.position_m), fingers
 
 
 def _capture(rig, popts, say):

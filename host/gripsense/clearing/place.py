@@ -18,21 +18,27 @@ SLOT_STEP_M = 0.01
 GAP_M = 0.01
 KEEP_OFF_PICK_M = 0.03       # nothing is placed this close to the pick area (nor counted as placed there)
 REACH_M = 0.42                # the Lite 6 reaches 440 mm from its base axis
+FINGER_MARGIN_M = 0.07        # the open fingers' reach beyond an object at the area's edge (5 cm + the finger)
 
 
 class PlaceArea:
     def __init__(self, cell):
         self.centre = np.asarray(cell.place.position_m, float)[:2]
-        self.origin = self.centre - HALF_SIZE_M
-        n = (int(round(2 * HALF_SIZE_M[0] / CELL_M)) + 1, int(round(2 * HALF_SIZE_M[1] / CELL_M)) + 1)
+        # the grid reaches FINGER_MARGIN_M beyond the area: the open fingers of an object set down
+        # at its edge stand there, and must find nothing there either (`find_slot`'s clear_xy)
+        half = np.asarray(HALF_SIZE_M) + FINGER_MARGIN_M
+        self.origin = self.centre - half
+        n = (int(round(2 * half[0] / CELL_M)) + 1, int(round(2 * half[1] / CELL_M)) + 1)
         xs = self.origin[0] + CELL_M * np.arange(n[0])
         ys = self.origin[1] + CELL_M * np.arange(n[1])
         X, Y = np.meshgrid(xs, ys, indexing="ij")
         ws = cell.workspace
         self.pick = cell.pick_area
-        self.usable = ((X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
+        self.usable = ((np.abs(X - self.centre[0]) <= HALF_SIZE_M[0] + 1e-9) & (np.abs(Y - self.centre[1]) <= HALF_SIZE_M[1] + 1e-9)
+                       & (X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
                        & (np.hypot(X, Y) <= REACH_M) & ~self._near_pick(X, Y, KEEP_OFF_PICK_M))
         self.used = np.zeros_like(self.usable)
+        self.off_pick = ~self._near_pick(X, Y, 0.0)      # the fingers may stand anywhere but over the pick area
         step = np.arange(-HALF_SIZE_M[0], HALF_SIZE_M[0] + 1e-9, SLOT_STEP_M)
         slots = np.array([(self.centre[0] + a, self.centre[1] + b) for a in step for b in step])
         # from the corner far from the pick area and near the arm's base: packing from a corner leaves
@@ -58,16 +64,24 @@ class PlaceArea:
             return None
         return ij[:, 0], ij[:, 1]
 
-    def find_slot(self, outline_xy: np.ndarray, seen: np.ndarray | None = None) -> np.ndarray | None:
+    def find_slot(self, outline_xy: np.ndarray, seen: np.ndarray | None = None,
+                  clear_xy: np.ndarray | None = None) -> np.ndarray | None:
         """The first free grasp position (bottom-left) for an object of `outline_xy` (its outline
         relative to the grasp, dilated: `outline`); None when it fits nowhere. `seen`: base-frame
         points of whatever the camera sees standing on the table now (`seen_above_table`): their
-        cells are not free either, placed by the run or not (an object pushed out of the pick area)."""
+        cells are not free either, placed by the run or not (an object pushed out of the pick area).
+        `clear_xy` (relative to the grasp, `fingers_outline`): cells that must hold nothing, but may
+        lie beyond the area's edge (not over the pick area)."""
         used = self.used | self._cells_of(seen)
         for s in self.slots:
             cells = self._cells(outline_xy, s)
-            if cells is not None and self.usable[cells].all() and not used[cells].any():
-                return s
+            if cells is None or not self.usable[cells].all() or used[cells].any():
+                continue
+            if clear_xy is not None:
+                around = self._cells(clear_xy, s)
+                if around is None or used[around].any() or not self.off_pick[around].all():
+                    continue
+            return s
         return None
 
     def _cells_of(self, points: np.ndarray | None) -> np.ndarray:
@@ -120,6 +134,12 @@ SUPPORT_GAP_PX = 3
 SUPPORT_RING_PX = 12
 SUPPORT_PERCENTILE = 10.0
 SUPPORT_MIN_POINTS = 10
+# In clutter the ring of an object on the table still holds neighbours' sides: 0.8-2.3 cm in trial
+# runs (seeds 2, 3, bench scene 13), and set down that much low an upright bottle was pressed into
+# the table and fell over. So a support under SUPPORT_MIN_M is the table, and a pile's is taken
+# SUPPORT_MARGIN_M low (wrong to the safe side: a short drop, never a press).
+SUPPORT_MIN_M = 0.03
+SUPPORT_MARGIN_M = 0.005
 
 
 def support_ring(frame, mask: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
@@ -152,7 +172,8 @@ def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float
         return 0.0
     height = float(np.percentile(ring[:, 2], SUPPORT_PERCENTILE))
     lowest_own = float(np.percentile(target[:, 2], 1.0))
-    return float(np.clip(height, 0.0, max(lowest_own, 0.0)))
+    height = min(height, lowest_own)
+    return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0
 
 
 def fingers_outline(grasp, jaw) -> np.ndarray:
