@@ -176,3 +176,19 @@ def test_nothing_is_set_down_where_the_camera_sees_an_object_the_run_did_not_pla
     # the cube (1.5 cm half side, 1 cm gap) clear of the stray one (2 cm half side)
     assert second is not None and np.max(np.abs(np.asarray(second) - first)) >= 0.045
     assert np.allclose(area.find_slot(outline(cube, (0.0, 0.0))), first), "seen is for this slot only, never marked used"
+
+
+def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left():
+    """Seed 1: a bottle held 11 cm above its base, carried at the cell's 0.20 m, swept a cube and the
+    cup on it (top 14.5 cm) off the pick area. The carry rises so its bottom clears them by 3 cm."""
+    from gripsense.clearing.loop import CARRY_CLEARANCE_M, carry_height_m
+    from gripsense.config.cell import load_cell
+    cell = load_cell(None)
+    p = SimpleNamespace(grasp=SimpleNamespace(position_m=np.array([0.31, -0.087, 0.108])), tool="parallel")
+    pile = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.145))
+    low = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.02))
+    assert carry_height_m(SimpleNamespace(perception=p), [pile], 0.0, cell) == pytest.approx(0.145 + 0.108 + CARRY_CLEARANCE_M)
+    assert carry_height_m(SimpleNamespace(perception=p), [low], 0.0, cell) == cell.motion.transfer_height_m
+    tower = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.40))
+    ceiling = cell.workspace.z_m[1] - 0.175 - 0.02                     # the flange stays in the workspace
+    assert carry_height_m(SimpleNamespace(perception=p), [tower], 0.0, cell) == pytest.approx(ceiling)

@@ -168,7 +168,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
             continue
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
-        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z)
+        carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
+        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg))
@@ -193,6 +194,23 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = f"a hardware fault: {attempt.failure_reason}"
             return
     result.stopped_because = f"{limit} attempts spent"
+
+
+CARRY_CLEARANCE_M = 0.03     # the carried object's bottom passes this far above the tallest object left
+
+
+def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> float:
+    """The TCP height of the carry to the place: the cell's transfer height, or higher, so that the
+    object hanging below the TCP (from the grasp down to what it rests on) clears every other
+    object seen by CARRY_CLEARANCE_M. At the cell's 0.20 m a bottle held at 0.11 m hung 11 cm
+    below the TCP and swept a cube and the cup on it off the pick area (seed 1). At most what the
+    workspace allows the flange (tool pointing down)."""
+    p = choice.perception
+    tallest = max((float(np.percentile(c.cloud[:, 2], 99.5)) for c in others if len(c.cloud)), default=0.0)
+    hang = float(p.grasp.position_m[2]) - base_z_m
+    flange_above_tcp = float(cell.tool(p.tool).tcp_pose().position_m[2]) if p.tool != "none" else 0.0
+    ceiling = cell.workspace.z_m[1] - abs(flange_above_tcp) - 0.02
+    return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
 
 
 def _footprint(choice: ch.Choice, cell) -> tuple[np.ndarray, np.ndarray | None]:
@@ -236,11 +254,11 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
 
 
 def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
-             base_z_m: float = 0.0) -> Attempt:
+             base_z_m: float = 0.0, carry_z_m: float | None = None) -> Attempt:
     """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
     above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there."""
     p = choice.perception
-    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0))
+    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m)
     obj = rig.scene.objects[k]
     result = PickResult(success=False, object=obj.name, seed=popts.seed)
     result.tool, result.grasp_pose, result.vacuum = p.tool, p.grasp_info, p.decision.to_dict()
@@ -248,6 +266,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     t_start = rig.clock.now()
     try:
         result.grasp_pose["support_height_m"] = round(base_z_m, 4)
+        result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
         _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m)
     except GripsenseError as exc:
         result.failure_reason = str(exc)

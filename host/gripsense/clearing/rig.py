@@ -82,14 +82,18 @@ class ClearingRig(WorldRig):
             T[2, 3] -= self.world.table_z_m
             self.poses[k] = T
 
-    def begin_attempt(self, k: int, place_position_m) -> None:
-        """Object k is the target of the next pick, placed at `place_position_m`."""
+    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None) -> None:
+        """Object k is the target of the next pick, placed at `place_position_m`, carried with the
+        TCP at `transfer_height_m` (None: the cell's)."""
         self.read_poses()
         self.order = [k] + [j for j in range(len(self.scene.objects)) if j != k]
         self.scenario = object_scenario(self.scene, k, self._seed, self._profile)
         self.spec = self.scene.objects[k].spec
         self.placement = Placement(self.spec, self.scenario.x_m, self.scenario.y_m)
-        self.cell = replace(self.run_cell, place=replace(self.run_cell.place, position_m=tuple(float(v) for v in place_position_m)))
+        motion = self.run_cell.motion if transfer_height_m is None else replace(self.run_cell.motion,
+                                                                                 transfer_height_m=float(transfer_height_m))
+        self.cell = replace(self.run_cell, place=replace(self.run_cell.place, position_m=tuple(float(v) for v in place_position_m)),
+                            motion=motion)
         self.tool = None
         self._begin_trial()
         self._build_world(self._world_tool)
