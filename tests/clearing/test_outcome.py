@@ -65,6 +65,14 @@ def test_the_support_is_never_above_the_objects_own_lowest_point():
     assert support_height_m(ring[:3], target) == 0.0, "too few points seen round it: the table"
 
 
+def test_an_object_seen_by_its_top_alone_is_not_set_down_on_the_neighbour_in_front():
+    """Bench scene 13: a box standing on the table, its near side hidden behind a neighbour 5 cm
+    tall, its top alone seen: the ring shows the neighbour's top, and nothing says the box stands on it."""
+    top_only = _grid(0.27, 0.31, -0.02, 0.02, 0.06)
+    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.052)
+    assert support_height_m(ring, top_only) == 0.0
+
+
 def test_neighbours_sides_a_little_up_round_an_object_on_the_table_are_not_a_pile():
     """In clutter the ring of an object on the table holds neighbours' sides (0.8-2.3 cm seen): set
     down that much low, an upright bottle was pressed into the table and fell over."""

@@ -140,6 +140,7 @@ SUPPORT_MIN_POINTS = 10
 # SUPPORT_MARGIN_M low (wrong to the safe side: a short drop, never a press).
 SUPPORT_MIN_M = 0.03
 SUPPORT_MARGIN_M = 0.005
+SUPPORT_SIDE_M = 0.01        # its side seen: this much of it below its top, its lowest seen point this near the support
 
 
 def support_ring(frame, mask: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
@@ -172,8 +173,13 @@ def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float
         return 0.0
     height = float(np.percentile(ring[:, 2], SUPPORT_PERCENTILE))
     lowest_own = float(np.percentile(target[:, 2], 1.0))
-    height = min(height, lowest_own)
-    return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0
+    top = float(np.percentile(target[:, 2], 99.5))
+    # corroborated only where the camera sees the object's own side reach down to it: seen by its
+    # top alone (its near side hidden behind a neighbour), the ring shows that neighbour's top,
+    # which put a box standing on the table 5 cm up (bench scene 13)
+    if height < SUPPORT_MIN_M or lowest_own - height > SUPPORT_SIDE_M or top - lowest_own < SUPPORT_SIDE_M:
+        return 0.0
+    return min(height, lowest_own) - SUPPORT_MARGIN_M
 
 
 def fingers_outline(grasp, jaw) -> np.ndarray:
