@@ -79,6 +79,10 @@ def test_neighbours_sides_a_little_up_round_an_object_on_the_table_are_not_a_pil
     target = _grid(0.27, 0.31, -0.02, 0.02, 0.2)
     ring = np.vstack([_grid(0.25, 0.33, -0.04, 0.04, 0.02)])
     assert support_height_m(ring, target) == 0.0
+    # nor where the ring is higher but the object's own side is seen down to 1.5 cm (the floor
+    # applies to what is taken, after the clip to its lowest point: bottles were set down 1-2 cm low)
+    bottle = np.vstack([target, _grid(0.27, 0.31, -0.02, -0.02, 0.015)])
+    assert support_height_m(_grid(0.25, 0.33, -0.04, 0.04, 0.05), bottle) == 0.0
 
 
 def test_a_box_seen_only_from_above_is_too_long_for_the_jaws_along_its_length():

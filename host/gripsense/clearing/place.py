@@ -177,9 +177,10 @@ def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float
     # corroborated only where the camera sees the object's own side reach down to it: seen by its
     # top alone (its near side hidden behind a neighbour), the ring shows that neighbour's top,
     # which put a box standing on the table 5 cm up (bench scene 13)
-    if height < SUPPORT_MIN_M or lowest_own - height > SUPPORT_SIDE_M or top - lowest_own < SUPPORT_SIDE_M:
+    if lowest_own - height > SUPPORT_SIDE_M or top - lowest_own < SUPPORT_SIDE_M:
         return 0.0
-    return min(height, lowest_own) - SUPPORT_MARGIN_M
+    height = min(height, lowest_own)
+    return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0
 
 
 def fingers_outline(grasp, jaw) -> np.ndarray:
