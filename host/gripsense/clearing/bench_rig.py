@@ -10,10 +10,11 @@ is counted from the last capture (`seen_left`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from gripsense.clearing.rig import attempt_cell
 from gripsense.pipeline.clock import WallClock
 from gripsense.pipeline.rig import BenchRig
 
@@ -76,9 +77,8 @@ class BenchClearingRig(BenchRig):
         self.seen_left = [np.asarray(m, float) for m in middles]
         return ids
 
-    def begin_attempt(self, k: int, place_position_m) -> None:
-        self.cell = replace(self.run_cell, place=replace(self.run_cell.place,
-                                                         position_m=tuple(float(v) for v in place_position_m)))
+    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None) -> None:
+        self.cell = attempt_cell(self.run_cell, place_position_m, transfer_height_m)
 
     def read_poses(self) -> None:
         pass                                          # nothing tracks the objects between captures

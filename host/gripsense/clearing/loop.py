@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.clearing import choose as ch
-from gripsense.clearing.place import PlaceArea, outline
+from gripsense.clearing.place import PlaceArea, fingers_outline, outline, seen_above_table, support_height_m, support_ring
 from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
 from gripsense.errors import GripsenseError, HardwareError, InputError
@@ -102,6 +102,7 @@ class _State:
     no_room: list = field(default_factory=list)      # middles of objects the place area has no room for
     pictures: dict = field(default_factory=dict)
     unplanned: int = 0
+    crushed: set = field(default_factory=set)        # scene ids of crushed objects: left where they are, never tried again
 
 
 def run_clear(scene: ClutterScene | None, opts: ClearOptions, on_attempt=None) -> ClearResult:
@@ -156,14 +157,14 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         frame, T, owner = _capture(rig, popts, say)
         state.pictures.setdefault("before", frame.color_rgb)
         state.pictures["after"] = frame.color_rgb
-        cands = ch.candidates(frame, T, cell)
+        cands = _not_crushed(ch.candidates(frame, T, cell), owner, rig, state, say)
         ids = None if rig.simulated else _track(rig, cands, result)
         limit = opts.max_attempts or DEFAULT_MAX_ATTEMPTS_PER_OBJECT * result.objects
         if result.attempts >= limit:
             result.stopped_because = f"{limit} attempts spent"
             return
         if not cands:
-            result.stopped_because = "the pick area is empty"
+            result.stopped_because = ("only crushed objects are left" if state.crushed else "the pick area is empty")
             return
         choice = ch.choose(frame, T, cands, state.failures, opts.mode, cell.gripper.jaw(), cell.pick_area,
                            state.no_room)
@@ -173,12 +174,15 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
         k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
-        slot = state.area.find_slot(outline(choice.perception.cloud, choice.perception.grasp.position_m))
+        own, fingers = _footprint(choice, cell)
+        slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers)
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
             continue
-        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir)
+        base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
+        carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
+        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg))
@@ -190,6 +194,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
                 return
             continue                     # nothing moved: not an attempt
         state.unplanned = 0
+        if attempt.crushed:
+            state.crushed.add(k)
         result.attempt_list.append(attempt)
         result.attempts += 1
         result.successes += int(attempt.success)
@@ -200,6 +206,31 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         if attempt.hardware_fault:
             result.stopped_because = f"a hardware fault: {attempt.failure_reason}"
             return
+
+
+CARRY_CLEARANCE_M = 0.03     # the carried object's bottom passes this far above the tallest object left
+
+
+def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> float:
+    """The TCP height of the carry to the place: the cell's transfer height, or higher, so that the
+    object hanging below the TCP (from the grasp down to what it rests on) clears every other
+    object seen by CARRY_CLEARANCE_M. At the cell's 0.20 m a bottle held at 0.11 m hung 11 cm
+    below the TCP and swept a cube and the cup on it off the pick area (seed 1). At most what the
+    workspace allows the flange (tool pointing down)."""
+    p = choice.perception
+    tallest = max((float(np.percentile(c.cloud[:, 2], 99.5)) for c in others if len(c.cloud)), default=0.0)
+    hang = float(p.grasp.position_m[2]) - base_z_m
+    flange_above_tcp = float(cell.tool(p.tool).tcp_pose().position_m[2]) if p.tool != "none" else 0.0
+    ceiling = cell.workspace.z_m[1] - abs(flange_above_tcp) - 0.02
+    return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
+
+
+def _footprint(choice: ch.Choice, cell) -> tuple[np.ndarray, np.ndarray | None]:
+    """What the set-down needs free at the slot, relative to the grasp: the object's outline
+    (dilated), and for the jaws the open fingers, which come down beside it and open there."""
+    p = choice.perception
+    fingers = fingers_outline(p.grasp, cell.gripper.jaw()) if p.tool == "parallel" else None
+    return outline(p.cloud, p.grasp.position_m), fingers
 
 
 def _capture(rig, popts, say):
@@ -219,6 +250,21 @@ def _track(rig, cands: list, result: ClearResult) -> list[int]:
     return rig.track([c.middle_xy for c in cands])
 
 
+def _not_crushed(cands: list, owner: np.ndarray, rig, state: _State, say) -> list:
+    """The candidates less the objects crushed earlier in the run: a damaged object is left where
+    it lies, reported, and counts as not cleared (another grip would only damage it more)."""
+    if not state.crushed:
+        return cands
+    keep = []
+    for c in cands:
+        k = _which(owner, c.mask, rig)
+        if k in state.crushed:
+            say(f"passed over: {rig.scene.objects[k].name}: crushed in an earlier attempt, left where it lies")
+        else:
+            keep.append(c)
+    return keep
+
+
 def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
     """The scene object the chosen mask shows (the world's truth: which body the pixels hit), for the judge."""
     hits = owner[mask]
@@ -228,21 +274,21 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
     return rig.order[int(np.bincount(hits).argmax()) - 1]
 
 
-def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir) -> Attempt:
-    """One pick of scene object k with the chosen grasp, set down at `slot`."""
+def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
+             base_z_m: float = 0.0, carry_z_m: float | None = None) -> Attempt:
+    """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
+    above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there."""
     p = choice.perception
-    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0))
+    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m)
     obj = rig.scene.objects[k]
     result = PickResult(success=False, object=obj.name, seed=popts.seed)
     result.tool, result.grasp_pose, result.vacuum = p.tool, p.grasp_info, p.decision.to_dict()
     progress = Progress(True)
     t_start = rig.clock.now()
     try:
-        # set down as `pick` sets down: at the grasp's height above the table. An object lifted off
-        # another is released that much higher (a drop of at most scene.MAX_REST_HEIGHT_M): its base
-        # height from the cloud (its lowest seen point) would press an upright object, whose lower
-        # sides it hides itself, into the table
-        _execute(rig, rig.cell, p, popts, result, progress)
+        result.grasp_pose["support_height_m"] = round(base_z_m, 4)
+        result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
+        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)

@@ -18,21 +18,27 @@ SLOT_STEP_M = 0.01
 GAP_M = 0.01
 KEEP_OFF_PICK_M = 0.03       # nothing is placed this close to the pick area (nor counted as placed there)
 REACH_M = 0.42                # the Lite 6 reaches 440 mm from its base axis
+FINGER_MARGIN_M = 0.07        # the open fingers' reach beyond an object at the area's edge (5 cm + the finger)
 
 
 class PlaceArea:
     def __init__(self, cell):
         self.centre = np.asarray(cell.place.position_m, float)[:2]
-        self.origin = self.centre - HALF_SIZE_M
-        n = (int(round(2 * HALF_SIZE_M[0] / CELL_M)) + 1, int(round(2 * HALF_SIZE_M[1] / CELL_M)) + 1)
+        # the grid reaches FINGER_MARGIN_M beyond the area: the open fingers of an object set down
+        # at its edge stand there, and must find nothing there either (`find_slot`'s clear_xy)
+        half = np.asarray(HALF_SIZE_M) + FINGER_MARGIN_M
+        self.origin = self.centre - half
+        n = (int(round(2 * half[0] / CELL_M)) + 1, int(round(2 * half[1] / CELL_M)) + 1)
         xs = self.origin[0] + CELL_M * np.arange(n[0])
         ys = self.origin[1] + CELL_M * np.arange(n[1])
         X, Y = np.meshgrid(xs, ys, indexing="ij")
         ws = cell.workspace
         self.pick = cell.pick_area
-        self.usable = ((X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
+        self.usable = ((np.abs(X - self.centre[0]) <= HALF_SIZE_M[0] + 1e-9) & (np.abs(Y - self.centre[1]) <= HALF_SIZE_M[1] + 1e-9)
+                       & (X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
                        & (np.hypot(X, Y) <= REACH_M) & ~self._near_pick(X, Y, KEEP_OFF_PICK_M))
         self.used = np.zeros_like(self.usable)
+        self.off_pick = ~self._near_pick(X, Y, 0.0)      # the fingers may stand anywhere but over the pick area
         step = np.arange(-HALF_SIZE_M[0], HALF_SIZE_M[0] + 1e-9, SLOT_STEP_M)
         slots = np.array([(self.centre[0] + a, self.centre[1] + b) for a in step for b in step])
         # from the corner far from the pick area and near the arm's base: packing from a corner leaves
@@ -58,20 +64,51 @@ class PlaceArea:
             return None
         return ij[:, 0], ij[:, 1]
 
-    def find_slot(self, outline_xy: np.ndarray) -> np.ndarray | None:
+    def find_slot(self, outline_xy: np.ndarray, seen: np.ndarray | None = None,
+                  clear_xy: np.ndarray | None = None) -> np.ndarray | None:
         """The first free grasp position (bottom-left) for an object of `outline_xy` (its outline
-        relative to the grasp, dilated: `outline`); None when it fits nowhere."""
+        relative to the grasp, dilated: `outline`); None when it fits nowhere. `seen`: base-frame
+        points of whatever the camera sees standing on the table now (`seen_above_table`): their
+        cells are not free either, placed by the run or not (an object pushed out of the pick area).
+        `clear_xy` (relative to the grasp, `fingers_outline`): cells that must hold nothing, but may
+        lie beyond the area's edge (not over the pick area)."""
+        used = self.used | self._cells_of(seen)
         for s in self.slots:
             cells = self._cells(outline_xy, s)
-            if cells is not None and self.usable[cells].all() and not self.used[cells].any():
-                return s
+            if cells is None or not self.usable[cells].all() or used[cells].any():
+                continue
+            if clear_xy is not None:
+                around = self._cells(clear_xy, s)
+                if around is None or used[around].any() or not self.off_pick[around].all():
+                    continue
+            return s
         return None
+
+    def _cells_of(self, points: np.ndarray | None) -> np.ndarray:
+        grid = np.zeros_like(self.used)
+        if points is None or len(points) == 0:
+            return grid
+        ij = np.round((np.asarray(points, float)[:, :2] - self.origin) / CELL_M).astype(int)
+        ok = np.all((ij >= 0) & (ij < grid.shape), axis=1)
+        grid[ij[ok, 0], ij[ok, 1]] = True
+        return grid
 
     def take(self, outline_xy: np.ndarray, slot) -> None:
         cells = self._cells(outline_xy, slot)
         if cells is not None:
             self.used[cells] = True
             self.placed += 1
+
+
+SEEN_ABOVE_TABLE_M = 0.01     # a point this high above the table is something standing there (depth noise: ~1 mm)
+
+
+def seen_above_table(frame, T_base_camera) -> np.ndarray:
+    """Base-frame points of everything the capture shows standing on the table (voxelled)."""
+    from gripsense.pipeline.perceive import CLOUD_VOXEL_M
+    from gripsense.perception.pointcloud import object_cloud, voxel_downsample
+    pts = object_cloud(frame, np.isfinite(frame.depth_m) & (frame.depth_m > 0), T_base_camera)
+    return voxel_downsample(pts[pts[:, 2] > SEEN_ABOVE_TABLE_M], CLOUD_VOXEL_M)
 
 
 def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
@@ -84,3 +121,78 @@ def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
     disc = np.array([(a, b) for a in range(-r, r + 1) for b in range(-r, r + 1) if a * a + b * b <= r * r])
     grown = np.unique((rel[:, None, :] + disc[None, :, :]).reshape(-1, 2), axis=0)
     return grown * CELL_M
+
+
+# What an object rests on, from the scene: what the camera sees just beyond the object's silhouette
+# (a ring of pixels SUPPORT_RING_PX wide, SUPPORT_GAP_PX out of its mask: its own edge pixels stay
+# out; only its half towards the camera, as the other half sees past the object's top onto the
+# table behind what it stands on), as base-frame heights; a low percentile of them (a taller neighbour beside it is not what
+# it stands on; the table or the pile's top beneath its lower edge is), never above its own lowest
+# seen point. A ring taken from the cleaned cloud's outline instead holds the object's own edge
+# points (the cleaning removes them): 1-2 cm for a ball on the bare table in a trial run.
+SUPPORT_GAP_PX = 3
+SUPPORT_RING_PX = 12
+SUPPORT_PERCENTILE = 10.0
+SUPPORT_MIN_POINTS = 10
+# In clutter the ring of an object on the table still holds neighbours' sides: 0.8-2.3 cm in trial
+# runs (seeds 2, 3, bench scene 13), and set down that much low an upright bottle was pressed into
+# the table and fell over. So a support under SUPPORT_MIN_M is the table, and a pile's is taken
+# SUPPORT_MARGIN_M low (wrong to the safe side: a short drop, never a press).
+SUPPORT_MIN_M = 0.03
+SUPPORT_MARGIN_M = 0.005
+SUPPORT_SIDE_M = 0.01        # its side seen: this much of it below its top, its lowest seen point this near the support
+
+
+def support_ring(frame, mask: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
+    """The base-frame points the camera sees in a ring round `mask` (`support_height_m`'s input)."""
+    import cv2
+    from gripsense.perception.pointcloud import object_cloud
+    m = np.asarray(mask, np.uint8)
+    def grown(px):
+        return cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * px + 1, 2 * px + 1))) > 0
+    ring = grown(SUPPORT_GAP_PX + SUPPORT_RING_PX) & ~grown(SUPPORT_GAP_PX)
+    points = object_cloud(frame, ring, T_base_camera)
+    own = object_cloud(frame, np.asarray(mask, bool), T_base_camera)
+    if len(points) == 0 or len(own) == 0:
+        return points
+    # only the half of the ring towards the camera: behind the object the camera sees past its top,
+    # over whatever it stands on, onto the table (the occlusion's shadow)
+    eye = np.asarray(T_base_camera, float)[:2, 3]
+    middle = np.median(own[:, :2], axis=0)
+    return points[np.linalg.norm(points[:, :2] - eye, axis=1) < np.linalg.norm(middle - eye)]
+
+
+def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float:
+    """The height above the table (base frame, table z = 0) of what the target rests on, from the
+    points seen round it (`support_ring`): 0 on the table, a pile's top under an object lifted off
+    it. Set down at the grasp's height above this, the object meets the table instead of falling
+    from the pile's height."""
+    ring = np.asarray(ring_points, float).reshape(-1, 3)
+    target = np.asarray(target_cloud, float).reshape(-1, 3)
+    if len(ring) < SUPPORT_MIN_POINTS or len(target) == 0:
+        return 0.0
+    height = float(np.percentile(ring[:, 2], SUPPORT_PERCENTILE))
+    lowest_own = float(np.percentile(target[:, 2], 1.0))
+    top = float(np.percentile(target[:, 2], 99.5))
+    # corroborated only where the camera sees the object's own side reach down to it: seen by its
+    # top alone (its near side hidden behind a neighbour), the ring shows that neighbour's top,
+    # which put a box standing on the table 5 cm up (bench scene 13)
+    if lowest_own - height > SUPPORT_SIDE_M or top - lowest_own < SUPPORT_SIDE_M:
+        return 0.0
+    height = min(height, lowest_own)
+    return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0
+
+
+def fingers_outline(grasp, jaw) -> np.ndarray:
+    """Where the open fingers stand at the release, relative to the grasp (x, y) on a CELL_M raster:
+    across the pads' width (with the jaws' clearance), out to the open fingers' backs. They come
+    down beside the object and open there, so a neighbour placed within it is knocked away."""
+    from gripsense.clearing.choose import FINGER_THICKNESS_M
+    half_x = jaw.pad_width_m / 2 + jaw.clearance_m
+    half_y = jaw.opening_m / 2 + FINGER_THICKNESS_M
+    u = np.arange(-half_x, half_x + 1e-9, CELL_M / 2)
+    v = np.arange(-half_y, half_y + 1e-9, CELL_M / 2)
+    U, V = np.meshgrid(u, v, indexing="ij")
+    R = grasp.rotation.as_matrix()
+    xy = U.ravel()[:, None] * R[:2, 0] + V.ravel()[:, None] * R[:2, 1]
+    return np.unique(np.round(xy / CELL_M).astype(int), axis=0) * CELL_M

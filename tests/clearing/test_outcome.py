@@ -1,0 +1,206 @@
+"""What happens in and after a clearing attempt: what the object is set down from, a crushed object
+left alone, and the verdict given once the placed object has come to rest."""
+
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+
+from gripsense.clearing.place import support_height_m
+
+
+def _grid(x0, x1, y0, y1, z, step=0.004) -> np.ndarray:
+    xs, ys = np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    return np.c_[X.ravel(), Y.ravel(), np.full(X.size, z)]
+
+
+def _seen(placements, on_top=None):
+    """What the camera sees of objects in the MuJoCo world from 40 cm up, looking down obliquely:
+    (frame, T_base_camera, the target's mask, the target's cloud). `on_top`: (index, z) lifts one."""
+    from gripsense.camera.synthetic import overhead_view
+    from gripsense.clearing.scene import set_object_pose
+    from gripsense.perception.pointcloud import object_cloud
+    from gripsense.world.camera import WorldCamera
+    from gripsense.world.world import World
+    w = World(placements[0], others=placements[1:], tcp_pos=(0.0, -0.5, 0.5), seed=0)
+    if on_top is not None:
+        i, z = on_top
+        T = w.object_pose(i)
+        T[2, 3] += z
+        set_object_pose(w, i, T)
+        mujoco.mj_forward(w.model, w.data)
+    T_cam = overhead_view(0.28, 0.0, 0.40, tilt_rad=0.3)
+    render = WorldCamera(w, T_cam, seed=0).capture_render()
+    mask = render.owner == 1
+    return render.frame, T_cam, mask, object_cloud(render.frame, mask, T_cam)
+
+
+def test_an_object_on_the_table_rests_at_zero_even_beside_a_taller_neighbour():
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.place import support_ring
+    from gripsense.objects import get_object
+    frame, T, mask, cloud = _seen([Placement(get_object("ball"), 0.28, 0.0),
+                                   Placement(get_object("bottle"), 0.28, 0.075)])
+    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(0.0, abs=0.004)
+
+
+def test_an_object_lying_on_a_pile_rests_at_the_piles_top():
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.place import support_ring
+    from gripsense.objects import get_object
+    box = get_object("box")                                        # 12 x 9 x 6 cm, flat on the table
+    frame, T, mask, cloud = _seen([Placement(get_object("wooden_block"), 0.28, 0.0, rest="lying"),
+                                   Placement(box, 0.28, 0.0)], on_top=(0, box.size_m[2]))
+    # a little low (SUPPORT_MARGIN_M: a short drop, never a press)
+    assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(box.size_m[2] - 0.005, abs=0.003)
+
+
+def test_the_support_is_never_above_the_objects_own_lowest_point():
+    target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.03), _grid(0.27, 0.31, -0.02, -0.02, 0.01)])
+    target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.08), _grid(0.27, 0.31, -0.02, -0.02, 0.04)])
+    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.07)                      # walls round it, higher than its foot
+    assert support_height_m(ring, target) == pytest.approx(0.04 - 0.005)
+    assert support_height_m(ring[:3], target) == 0.0, "too few points seen round it: the table"
+
+
+def test_an_object_seen_by_its_top_alone_is_not_set_down_on_the_neighbour_in_front():
+    """Bench scene 13: a box standing on the table, its near side hidden behind a neighbour 5 cm
+    tall, its top alone seen: the ring shows the neighbour's top, and nothing says the box stands on it."""
+    top_only = _grid(0.27, 0.31, -0.02, 0.02, 0.06)
+    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.052)
+    assert support_height_m(ring, top_only) == 0.0
+
+
+def test_neighbours_sides_a_little_up_round_an_object_on_the_table_are_not_a_pile():
+    """In clutter the ring of an object on the table holds neighbours' sides (0.8-2.3 cm seen): set
+    down that much low, an upright bottle was pressed into the table and fell over."""
+    target = _grid(0.27, 0.31, -0.02, 0.02, 0.2)
+    ring = np.vstack([_grid(0.25, 0.33, -0.04, 0.04, 0.02)])
+    assert support_height_m(ring, target) == 0.0
+    # nor where the ring is higher but the object's own side is seen down to 1.5 cm (the floor
+    # applies to what is taken, after the clip to its lowest point: bottles were set down 1-2 cm low)
+    bottle = np.vstack([target, _grid(0.27, 0.31, -0.02, -0.02, 0.015)])
+    assert support_height_m(_grid(0.25, 0.33, -0.04, 0.04, 0.05), bottle) == 0.0
+
+
+def test_a_box_seen_only_from_above_is_too_long_for_the_jaws_along_its_length():
+    """The box that was crushed: lying, 12 x 9 cm, its cloud only its top (6 cm up), the grasp at its
+    middle height. Along its 12 cm the open fingers (10 cm) come down on it: no jaw grasp there."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.choose import jaw_tries
+    from gripsense.grasp.fit import JawGeometry
+    from gripsense.world.world import down_rotation
+    from scipy.spatial.transform import Rotation
+    jaw = JawGeometry()
+    top = _grid(0.30 - 0.045, 0.30 + 0.045, -0.06, 0.06, 0.06)           # 9 cm along x, 12 cm along y
+    grasp = Pose(np.array([0.30, 0.0, 0.03]), Rotation.from_matrix(down_rotation(0.0)))   # closes along y
+    p, cand = SimpleNamespace(grasp=grasp), SimpleNamespace(cloud=top)
+    turns = {t.turn_deg: t.width_m for t in jaw_tries(p, cand, np.zeros((0, 3)), jaw, [])}
+    assert 0.0 not in turns, "across its 12 cm length the fingers land on the box"
+    assert 90.0 in turns and turns[90.0] == pytest.approx(0.09, abs=0.005), "across its 9 cm the jaws fit"
+
+
+def test_a_jaw_set_down_keeps_its_open_fingers_off_what_was_placed_before():
+    """Seed 3's ball, placed, was knocked 18 cm away by the fingers opening round the next object:
+    the slot's footprint holds the open fingers, not only the object's outline."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.loop import _footprint
+    from gripsense.clearing.place import CELL_M, PlaceArea, fingers_outline, outline
+    from gripsense.config.cell import load_cell
+    from gripsense.world.world import down_rotation
+    from scipy.spatial.transform import Rotation
+    cell = load_cell(None)
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)                 # a 3 cm cube's top, round the grasp
+    grasp = Pose(np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(down_rotation(0.0)))
+    choice = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="parallel"))
+    area = PlaceArea(cell)
+    own, fingers_around = _footprint(choice, cell)
+    first = area.find_slot(own, clear_xy=fingers_around)
+    area.take(outline(cube, (0.0, 0.0), gap_m=0.0), first)
+    second = area.find_slot(own, clear_xy=fingers_around)
+    placed = first + outline(cube, (0.0, 0.0), gap_m=0.0)
+    fingers = second + fingers_outline(grasp, cell.gripper.jaw())
+    gap = np.min(np.linalg.norm(placed[:, None, :] - fingers[None, :, :], axis=2))
+    assert gap >= CELL_M, "the next object's open fingers come down beside it, not on the one placed first"
+    cup = SimpleNamespace(perception=SimpleNamespace(cloud=cube, grasp=grasp, tool="vacuum"))
+    assert _footprint(cup, cell)[1] is None, "the cup has no fingers to make room for"
+
+
+def test_a_crushed_object_is_passed_over_and_never_tried_again():
+    from gripsense.clearing.loop import _not_crushed, _State
+    owner = np.zeros((4, 4), int)
+    owner[:2], owner[2:] = 1, 2                                      # world bodies 1 and 2 (scene objects 0, 1)
+    masks = [owner == 1, owner == 2]
+    cands = [SimpleNamespace(mask=m) for m in masks]
+    rig = SimpleNamespace(order=[0, 1], scene=SimpleNamespace(objects=[SimpleNamespace(name="box"),
+                                                                       SimpleNamespace(name="ball")]))
+    state, said = _State(area=None), []
+    assert _not_crushed(cands, owner, rig, state, said.append) == cands
+    state.crushed.add(0)
+    assert _not_crushed(cands, owner, rig, state, said.append) == [cands[1]]
+    assert said == ["passed over: box: crushed in an earlier attempt, left where it lies"]
+
+
+def test_the_attempt_is_judged_once_the_placed_object_has_come_to_rest():
+    """A ball still rolling when the arm is back is judged where it stops, on the run's clock."""
+    from contextlib import ExitStack
+    from gripsense.camera.synthetic import Placement
+    from gripsense.clearing.rig import ClearingRig
+    from gripsense.clearing.scene import ClutterObject, ClutterScene
+    from gripsense.config.cell import load_cell
+    from gripsense.objects import get_object
+    spec = get_object("ball")
+    T = Placement(spec, 0.28, 0.0).T_base_object
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
+    scene = ClutterScene(None, (ClutterObject(0, spec, "upright", tuple(T[:3, 3]), tuple(q)),))
+    with ExitStack() as stack:
+        rig = ClearingRig(load_cell(None), scene, stack)
+        rig.begin_attempt(0, (0.28, 0.0, 0.0))
+        rig.tool = "parallel"
+        w = rig.world
+        body = w._target_body
+        dof = int(w.model.jnt_dofadr[w.model.body_jntadr[body]])
+        w.data.qvel[dof:dof + 3] = (0.0, 0.15, 0.0)                # rolling off along y
+        mujoco.mj_forward(w.model, w.data)
+        t0 = rig.clock.now()
+        out = rig.outcome()
+        v = np.zeros(6)
+        mujoco.mj_forward(w.model, w.data)
+        mujoco.mj_objectVelocity(w.model, w.data, mujoco.mjtObj.mjOBJ_BODY, body, v, 0)
+        assert np.linalg.norm(v[3:]) < 0.005, "judged while it still rolls"
+        assert rig.clock.now() - t0 == pytest.approx(out["settled_s"], abs=0.01) and out["settled_s"] > 0.1
+        assert out["place_error_m"] > 0.03, "where it stopped rolling, not where it was let go"
+
+
+def test_nothing_is_set_down_where_the_camera_sees_an_object_the_run_did_not_place():
+    """Seed 2's box slid out of the pick area into the place area's edge, unplaced, and the next
+    set-down there knocked it 14 cm on: what is seen standing in the area blocks a slot too."""
+    from gripsense.clearing.place import PlaceArea, outline
+    from gripsense.config.cell import load_cell
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)
+    area = PlaceArea(load_cell(None))
+    first = area.find_slot(outline(cube, (0.0, 0.0)))
+    stray = _grid(first[0] - 0.02, first[0] + 0.02, first[1] - 0.02, first[1] + 0.02, 0.04)
+    second = area.find_slot(outline(cube, (0.0, 0.0)), seen=stray)
+    # the cube (1.5 cm half side, 1 cm gap) clear of the stray one (2 cm half side)
+    assert second is not None and np.max(np.abs(np.asarray(second) - first)) >= 0.045
+    assert np.allclose(area.find_slot(outline(cube, (0.0, 0.0))), first), "seen is for this slot only, never marked used"
+
+
+def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left():
+    """Seed 1: a bottle held 11 cm above its base, carried at the cell's 0.20 m, swept a cube and the
+    cup on it (top 14.5 cm) off the pick area. The carry rises so its bottom clears them by 3 cm."""
+    from gripsense.clearing.loop import CARRY_CLEARANCE_M, carry_height_m
+    from gripsense.config.cell import load_cell
+    cell = load_cell(None)
+    p = SimpleNamespace(grasp=SimpleNamespace(position_m=np.array([0.31, -0.087, 0.108])), tool="parallel")
+    pile = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.145))
+    low = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.02))
+    assert carry_height_m(SimpleNamespace(perception=p), [pile], 0.0, cell) == pytest.approx(0.145 + 0.108 + CARRY_CLEARANCE_M)
+    assert carry_height_m(SimpleNamespace(perception=p), [low], 0.0, cell) == cell.motion.transfer_height_m
+    tower = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.40))
+    ceiling = cell.workspace.z_m[1] - 0.175 - 0.02                     # the flange stays in the workspace
+    assert carry_height_m(SimpleNamespace(perception=p), [tower], 0.0, cell) == pytest.approx(ceiling)
