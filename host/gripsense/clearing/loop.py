@@ -21,6 +21,7 @@ from gripsense.clearing import choose as ch
 from gripsense.clearing.place import PlaceArea, outline
 from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
+from gripsense.clearing.timing import TimedProgress, stage_times
 from gripsense.errors import GripsenseError, HardwareError, InputError
 from gripsense.pipeline.pick import PickOptions, _execute, _go_initial
 from gripsense.pipeline.result import PickResult
@@ -57,6 +58,7 @@ class Attempt:
     crushed: bool = False
     unplanned: bool = False                 # the planner found no motion: nothing moved
     hardware_fault: bool = False            # the board reset or faulted: the run ends here
+    stages_s: dict = field(default_factory=dict)   # arm time per stage (clearing.timing.stage_times)
 
 
 @dataclass
@@ -214,7 +216,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     obj = rig.scene.objects[k]
     result = PickResult(success=False, object=obj.name, seed=popts.seed)
     result.tool, result.grasp_pose, result.vacuum = p.tool, p.grasp_info, p.decision.to_dict()
-    progress = Progress(True)
+    progress = TimedProgress(rig.clock.now)
     t_start = rig.clock.now()
     try:
         # set down as `pick` sets down: at the grasp's height above the table. An object lifted off
@@ -242,7 +244,8 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
         write_run(run_dir / f"attempt-{index + 1:02d}", result, p, progress, rig.session)
     return Attempt(index, obj.name, k, p.tool, success, None if success else result.failure_reason, round(t_start, 3),
                    round(rig.clock.now(), 3), bool(truth.get("dropped")), bool(truth.get("crushed")),
-                   hardware_fault=bool(result.hardware_fault))
+                   hardware_fault=bool(result.hardware_fault),
+                   stages_s=stage_times(progress.marks, t_start, rig.clock.now()))
 
 
 def _tally(result: ClearResult, rig, area: PlaceArea, cell) -> None:
