@@ -88,3 +88,18 @@ def test_a_quaternion_that_is_not_a_rotation_is_refused(scene, tmp_path):
 def test_too_many_objects_are_refused():
     with pytest.raises(InputError, match="--objects 11"):
         generate_scene(MAX_OBJECTS + 1, 0)
+
+
+@pytest.mark.parametrize("i", [0, 7])
+def test_scenes_asked_for_5_to_8_objects_on_the_clearing_cell_have_that_many(i):
+    # bench clear's scenes 0 (8 objects) and 7 (6) of seed 0: the freest of 6 drop spots and one spare
+    # per object left them with 4 each (what fell off a pile left the area)
+    from gripsense.clearing.bench import scene_seed, scene_size
+    from gripsense.clearing.scene import clearing_cell_path
+    cell = load_cell(clearing_cell_path())
+    n = scene_size(0, i, 5, 8)
+    scene = generate_scene(n, scene_seed(0, i), cell=cell)
+    assert len(scene.objects) == n, scene.notes
+    for o in scene.objects:
+        x, y = middle_xy(o.T_base_object(), o.spec)
+        assert cell.pick_area.x_m[0] <= x <= cell.pick_area.x_m[1] and cell.pick_area.y_m[0] <= y <= cell.pick_area.y_m[1]

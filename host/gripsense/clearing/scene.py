@@ -42,8 +42,10 @@ DROP_GAP_M = 0.01            # each object starts this far above whatever lies u
 SETTLE_S = 0.8               # how long each dropped object is left to come to rest
 SETTLED_SPEED_M_S = 0.005    # at rest: every object slower than this
 DROP_SPREAD = 0.80           # drop spots within this share of the pick area's half-size from its centre
-DROP_SPOTS = 6               # candidate drop spots per drop
+DROP_SPOTS = 24              # candidate drop spots per drop (6 left 5-8 object scenes short: the freest of
+                             # few spots was often up a pile, and what fell off it left the area)
 DROP_TRIES = 4
+SPARES_PER_OBJECT = 3        # objects drawn per object asked for: the rest are spares for those that will not stay
 MAX_REST_HEIGHT_M = 0.06     # an object may lean and lie on low ones, not rest on top of a tall pile
 MAX_DROP_TURN_DEG = 10.0     # a dropped object is turned off its rest pose by up to this (it lands on an edge)
 AREA_MARGIN_M = 0.0          # "inside the pick area": its middle inside it (the planner grasps there)
@@ -134,6 +136,13 @@ def _object_from_dict(d: dict) -> ClutterObject:
     return ClutterObject(int(d["id"]), ObjectSpec(**spec), str(d["rest"]), tuple(p), tuple(q))
 
 
+def clearing_cell_path() -> str:
+    """The packaged clearing cell (data/cell.clearing.toml): `clear --sim` and `bench clear` use it
+    when no --cell, $GRIPSENSE_CELL or ./cell.toml is given (`pick --sim` keeps the example)."""
+    from importlib import resources
+    return str(resources.files("gripsense").joinpath("data/cell.clearing.toml"))
+
+
 def check_count(n: int) -> int:
     if not MIN_OBJECTS <= int(n) <= MAX_OBJECTS:
         raise InputError(f"--objects {n}: give {MIN_OBJECTS} to {MAX_OBJECTS} objects")
@@ -158,8 +167,9 @@ def generate_scene(n: int, seed: int, cell=None, profile: str = "realistic") -> 
     from gripsense.config.cell import load_cell
     cell = load_cell(None) if cell is None else cell
     area = (tuple(cell.pick_area.x_m), tuple(cell.pick_area.y_m))
-    # a spare object for every one asked for: one that will not stay in the pick area is replaced
-    drawn = draw_objects(2 * check_count(n), seed, area, profile)
+    # spares: an object that will not stay in the pick area is replaced
+    # (one spare each left 8-object scenes short on the clearing cell)
+    drawn = draw_objects(SPARES_PER_OBJECT * check_count(n), seed, area, profile)
     world = _parking_world([spec for spec, _ in drawn])
     rng = np.random.default_rng([seed, 16, 1])
     kept: list[int] = []
@@ -181,7 +191,7 @@ def generate_scene(n: int, seed: int, cell=None, profile: str = "realistic") -> 
             _park(world, k)
             kept.remove(k)
     if len(kept) < n:
-        notes.append(f"{n - len(kept)} of {n} objects would not stay in the pick area, even with {n} spares")
+        notes.append(f"{n - len(kept)} of {n} objects would not stay in the pick area, even with {(SPARES_PER_OBJECT - 1) * n} spares")
     objects = []
     for i in kept:
         spec, rest = drawn[i]
