@@ -19,7 +19,8 @@ def register(commands) -> None:
 
 
 def _sim_args(p) -> None:
-    p.add_argument("--cell", help="cell TOML (default: $GRIPSENSE_CELL, else ./cell.toml, else the packaged example)")
+    p.add_argument("--cell", help="cell TOML (default: $GRIPSENSE_CELL, else ./cell.toml, else the packaged clearing "
+                   "cell, gripsense/data/cell.clearing.toml)")
     p.add_argument("--firmware", choices=("emulator", "simavr", "native"), default="emulator",
                    help="simulated gripper firmware (as `pick --firmware`)")
     p.add_argument("--profile", default="realistic", help="bench-error profile: ideal, realistic or harsh")
@@ -51,8 +52,9 @@ def _clear(args) -> int:
     if args.seed < 0:
         raise InputError(f"--seed {args.seed}: use a non-negative integer")
     from gripsense.config.cell import load_cell
+    cell = _cell(args)
     scene = (load_scene(args.scene) if args.scene
-             else generate_scene(args.objects, args.seed, cell=load_cell(args.cell), profile=args.profile))
+             else generate_scene(args.objects, args.seed, cell=load_cell(cell), profile=args.profile))
     if args.write_scene:
         save_scene(scene, args.write_scene)
     run_dir = None
@@ -60,7 +62,7 @@ def _clear(args) -> int:
         run_dir = args.run_dir or str(Path("runs") / f"clear-{time.strftime('%Y%m%d-%H%M%S')}-seed{args.seed}")
     result = run_clear(scene, ClearOptions(seed=args.seed, max_attempts=args.max_attempts, mode=args.tools,
                                            compensation=not args.no_compensation, firmware=args.firmware,
-                                           profile=args.profile, cell=args.cell, run_dir=run_dir, quiet=args.quiet))
+                                           profile=args.profile, cell=cell, run_dir=run_dir, quiet=args.quiet))
     if args.json:
         print(json.dumps(result.to_dict(), indent=1))
     else:
@@ -70,6 +72,12 @@ def _clear(args) -> int:
         if run_dir:
             print(f"run folder: {run_dir}")
     return 0
+
+
+def _cell(args) -> str:
+    """--cell, $GRIPSENSE_CELL or ./cell.toml (cli._use_found_cell put it in args.cell), else the clearing cell."""
+    from gripsense.clearing.scene import clearing_cell_path
+    return args.cell or clearing_cell_path()
 
 
 def _bench_args(p) -> None:
@@ -82,6 +90,8 @@ def _bench_args(p) -> None:
     p.add_argument("--out", help="results folder (default runs/bench-clear-...)")
     p.add_argument("--resume", action="store_true", help="go on with the scenes.csv in --out")
     p.add_argument("--json", action="store_true", help="print the summary per condition as JSON on stdout")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="run scenes in N worker processes (default 1; the results do not depend on N)")
     _sim_args(p)
 
 
@@ -90,7 +100,7 @@ def _bench(args) -> int:
     out = Path(args.out or Path("runs") / f"bench-clear-{time.strftime('%Y%m%d-%H%M%S')}")
     summary = run_bench(args.scenes, tuple(args.objects), args.seed, [c.strip() for c in args.conditions.split(",") if c.strip()],
                         out, resume=args.resume, firmware=args.firmware, profile=args.profile,
-                        max_attempts=args.max_attempts, cell=args.cell, say=lambda s: print(f"gripsense: {s}", file=sys.stderr, flush=True))
+                        max_attempts=args.max_attempts, cell=_cell(args), jobs=args.jobs, say=lambda s: print(f"gripsense: {s}", file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps({"results": str(out), "conditions": summary}, indent=1))
     else:
