@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gripsense import vacuum
+from gripsense.grasp.dataset import MIN_POINTS
 from gripsense.pipeline.perceive import CLOUD_VOXEL_M, MIN_MASK_PIXELS, Perception, perceive
 from gripsense.perception.cloud_filter import clean_object_cloud
 from gripsense.perception.pointcloud import object_cloud, voxel_downsample
@@ -88,8 +89,8 @@ def candidates(frame, T_base_camera, cell) -> list[Candidate]:
             continue
         # cleaned as `perceive` cleans its target's: flying pixels at depth edges would block a finger
         cloud = clean_object_cloud(voxel_downsample(object_cloud(frame, mask, T_base_camera), CLOUD_VOXEL_M)).points
-        if len(cloud) == 0:
-            continue
+        if len(cloud) < MIN_POINTS:
+            continue                      # too few points to plan a grasp on (the planner refuses, ending the run)
         mid = np.median(cloud[:, :2], axis=0)
         if not (x0 - AREA_SLACK_M <= mid[0] <= x1 + AREA_SLACK_M and y0 - AREA_SLACK_M <= mid[1] <= y1 + AREA_SLACK_M):
             continue                      # the place area's objects, or one that left the table
