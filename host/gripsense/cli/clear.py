@@ -19,7 +19,8 @@ def register(commands) -> None:
 
 
 def _sim_args(p) -> None:
-    p.add_argument("--cell", help="cell TOML (default: $GRIPSENSE_CELL, else ./cell.toml, else the packaged example)")
+    p.add_argument("--cell", help="cell TOML (default: $GRIPSENSE_CELL, else ./cell.toml, else, with --sim, the "
+                   "packaged clearing cell, gripsense/data/cell.clearing.toml)")
     p.add_argument("--firmware", choices=("emulator", "simavr", "native"),
                    help="simulation: the gripper firmware (as `pick --firmware`; default emulator)")
     p.add_argument("--profile", help="simulation: bench-error profile: ideal, realistic (default) or harsh")
@@ -63,7 +64,8 @@ def _clear(args) -> int:
         run_dir = args.run_dir or str(Path("runs") / (f"clear-{stamp}-seed{seed}" if args.sim else f"clear-{stamp}"))
     opts = ClearOptions(seed=seed, max_attempts=args.max_attempts, mode=args.tools,
                         compensation=not args.no_compensation, firmware=args.firmware or "emulator",
-                        profile=args.profile or "realistic", cell=args.cell, run_dir=run_dir, quiet=args.quiet)
+                        profile=args.profile or "realistic", cell=_cell(args) if args.sim else args.cell,
+                        run_dir=run_dir, quiet=args.quiet)
     if args.sim:
         scene = _sim_scene(args, seed)
     else:
@@ -85,7 +87,7 @@ def _sim_scene(args, seed: int):
     from gripsense.clearing.scene import generate_scene, load_scene, save_scene
     from gripsense.config.cell import load_cell
     scene = (load_scene(args.scene) if args.scene
-             else generate_scene(6 if args.objects is None else args.objects, seed, cell=load_cell(args.cell),
+             else generate_scene(6 if args.objects is None else args.objects, seed, cell=load_cell(_cell(args)),
                                  profile=args.profile or "realistic"))
     if args.write_scene:
         save_scene(scene, args.write_scene)
@@ -100,6 +102,12 @@ def _bench_preflight(opts) -> None:
     preflight(SimpleNamespace(cell=opts.cell, run_dir=opts.run_dir, grasp_model=None, detector=None, sim=False))
 
 
+def _cell(args) -> str:
+    """--cell, $GRIPSENSE_CELL or ./cell.toml (cli._use_found_cell put it in args.cell), else the clearing cell."""
+    from gripsense.clearing.scene import clearing_cell_path
+    return args.cell or clearing_cell_path()
+
+
 def _bench_args(p) -> None:
     p.add_argument("--scenes", type=int, default=50, help="how many scenes (default 50)")
     p.add_argument("--objects", type=int, nargs=2, default=(5, 8), metavar=("LOW", "HIGH"),
@@ -110,6 +118,8 @@ def _bench_args(p) -> None:
     p.add_argument("--out", help="results folder (default runs/bench-clear-...)")
     p.add_argument("--resume", action="store_true", help="go on with the scenes.csv in --out")
     p.add_argument("--json", action="store_true", help="print the summary per condition as JSON on stdout")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="run scenes in N worker processes (default 1; the results do not depend on N)")
     _sim_args(p)
 
 
@@ -118,8 +128,8 @@ def _bench(args) -> int:
     out = Path(args.out or Path("runs") / f"bench-clear-{time.strftime('%Y%m%d-%H%M%S')}")
     summary = run_bench(args.scenes, tuple(args.objects), args.seed, [c.strip() for c in args.conditions.split(",") if c.strip()],
                         out, resume=args.resume, firmware=args.firmware or "emulator",
-                        profile=args.profile or "realistic",
-                        max_attempts=args.max_attempts, cell=args.cell, say=lambda s: print(f"gripsense: {s}", file=sys.stderr, flush=True))
+                        profile=args.profile or "realistic", max_attempts=args.max_attempts, cell=_cell(args),
+                        jobs=args.jobs, say=lambda s: print(f"gripsense: {s}", file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps({"results": str(out), "conditions": summary}, indent=1))
     else:
