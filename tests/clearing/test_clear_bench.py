@@ -29,7 +29,7 @@ from gripsense.pipeline.pick import PickOptions
 from gripsense.pipeline.stages import Progress
 
 SCENE = ClutterScene(None, (resting(0, "wooden_block", 0.30, -0.045), resting(1, "bottle", 0.30, 0.04),
-                            resting(2, "box", 0.245, 0.0, yaw=1.571)))
+                            resting(2, "paper_cup", 0.245, 0.0)))
 
 
 def _as_recorded(frame):

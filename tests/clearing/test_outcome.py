@@ -190,6 +190,20 @@ def test_nothing_is_set_down_where_the_camera_sees_an_object_the_run_did_not_pla
     assert np.allclose(area.find_slot(outline(cube, (0.0, 0.0))), first), "seen is for this slot only, never marked used"
 
 
+def test_depth_noise_over_the_bare_place_area_blocks_no_slot():
+    """Single points a centimetre or two over the bare table (depth noise, flying pixels), one per
+    few cells, stand for nothing: the slots round them stay free, as with nothing seen at all."""
+    from gripsense.clearing.place import PlaceArea, outline
+    from gripsense.config.cell import load_cell
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)
+    area = PlaceArea(load_cell(None))
+    first = area.find_slot(outline(cube, (0.0, 0.0)))
+    rng = np.random.default_rng(4)
+    speckles = np.c_[first + rng.uniform(-0.06, 0.06, (40, 2)), rng.uniform(0.011, 0.02, 40)]
+    speckles = speckles[np.argsort(speckles[:, 0])][::3]           # isolated: at most a few per neighbourhood
+    assert np.allclose(area.find_slot(outline(cube, (0.0, 0.0)), seen=speckles), first)
+
+
 def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left():
     """Seed 1: a bottle held 11 cm above its base, carried at the cell's 0.20 m, swept a cube and the
     cup on it (top 14.5 cm) off the pick area. The carry rises so its bottom clears them by 3 cm."""

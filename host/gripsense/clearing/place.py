@@ -72,7 +72,7 @@ class PlaceArea:
         cells are not free either, placed by the run or not (an object pushed out of the pick area).
         `clear_xy` (relative to the grasp, `fingers_outline`): cells that must hold nothing, but may
         lie beyond the area's edge (not over the pick area)."""
-        used = self.used | self._cells_of(seen)
+        used = self.used | self._standing(seen)
         for s in self.slots:
             cells = self._cells(outline_xy, s)
             if cells is None or not self.usable[cells].all() or used[cells].any():
@@ -83,6 +83,16 @@ class PlaceArea:
                     continue
             return s
         return None
+
+    def _standing(self, points: np.ndarray | None) -> np.ndarray:
+        """Cells where the seen points show something standing: SEEN_MIN_POINTS or more cells of a
+        cell's 3 x 3 neighbourhood hold a point. The D435i's depth noise at 0.5 m puts single points
+        more than SEEN_ABOVE_TABLE_M up over the bare table (76 cells of the example's place area
+        in one realistic capture, none of them an object), and each would have blocked every slot
+        it falls in; an object's top or side fills its neighbourhood."""
+        from scipy.ndimage import convolve
+        grid = self._cells_of(points)
+        return grid & (convolve(grid.astype(np.int32), np.ones((3, 3), np.int32), mode="constant") >= SEEN_MIN_POINTS)
 
     def _cells_of(self, points: np.ndarray | None) -> np.ndarray:
         grid = np.zeros_like(self.used)
@@ -100,7 +110,8 @@ class PlaceArea:
             self.placed += 1
 
 
-SEEN_ABOVE_TABLE_M = 0.01     # a point this high above the table is something standing there (depth noise: ~1 mm)
+SEEN_ABOVE_TABLE_M = 0.01     # a point this high above the table may be something standing there ...
+SEEN_MIN_POINTS = 4           # ... where this many cells of its 3 x 3 neighbourhood hold such a point (`_standing`)
 
 
 def seen_above_table(frame, T_base_camera) -> np.ndarray:
