@@ -127,6 +127,7 @@ uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uin
     int16_t d[8];
     gs_detector_clear(det);
     det->window = window;
+    det->hop = (uint8_t)(window >= 4 ? window >> 2 : 1);   /* max(1, N / 4) */
     det->phase_whole = (uint16_t)(1024u / window);   /* 1024 = whole N + part, for the phase steps */
     det->phase_part = (uint8_t)(1024u % window);
     if (!centred(x_mn, d))
@@ -173,31 +174,49 @@ uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
     return (61 * a + ((9 * a) >> 8)) / window;
 }
 
+/* Adds r to one open window; returns 1 and its determinant in *d when that completes it. */
+static uint8_t window_add(struct gs_detector *det, struct gs_window *w, int16_t r, uint32_t *d)
+{
+    if (w->n == 0)
+        w->first = r;
+    int32_t delta = clamp32((int32_t)r - w->first, -32767, 32767);
+    uint16_t p = w->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
+    w->re += q15_mul((int16_t)delta, cos1024(p));
+    w->im += q15_mul((int16_t)delta, sin1024(p));
+    w->phase = (uint16_t)(w->phase + det->phase_whole);
+    w->phase_rem = (uint8_t)(w->phase_rem + det->phase_part);
+    if (w->phase_rem >= det->window) {
+        w->phase_rem = (uint8_t)(w->phase_rem - det->window);
+        w->phase++;
+    }
+    if (++w->n < det->window)
+        return 0;
+    *d = gs_detector_determinant(w->re, w->im, det->window);
+    memset(w, 0, sizeof *w);
+    return 1;
+}
+
 uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro)
 {
     if (!det->has_ref)
         return 0;
     int16_t r = gs_detector_pearson(det, y_mn);
     det->r_q15 = r;
-    if (det->n == 0)
-        det->first = r;
-    int32_t delta = clamp32((int32_t)r - det->first, -32767, 32767);
-    uint16_t p = det->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
-    det->re += q15_mul((int16_t)delta, cos1024(p));
-    det->im += q15_mul((int16_t)delta, sin1024(p));
-    det->phase = (uint16_t)(det->phase + det->phase_whole);
-    det->phase_rem = (uint8_t)(det->phase_rem + det->phase_part);
-    if (det->phase_rem >= det->window) {
-        det->phase_rem = (uint8_t)(det->phase_rem - det->window);
-        det->phase++;
+    uint8_t start = det->to_start == 0;
+    det->to_start = (uint8_t)(start ? det->hop - 1 : det->to_start - 1);
+    uint8_t done = 0;
+    uint32_t d = 0;
+    for (uint8_t i = 0; i < GS_DETECTOR_SLOTS; i++) {
+        struct gs_window *w = &det->win[i];
+        if (w->n == 0) {
+            if (!start)
+                continue;
+            start = 0;     /* the new window takes the first free slot */
+        }
+        done |= window_add(det, w, r, &d);
     }
-    if (++det->n < det->window)
+    if (!done)
         return 0;
-    det->phase = 0;
-    det->phase_rem = 0;
-    uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
-    det->n = 0;
-    det->re = det->im = 0;
     det->last_det = d;
     *d_micro = d;
     return 1;

@@ -50,8 +50,9 @@ uint8_t gs_grip_lift(struct gs_grip *g, const struct gs_config *c, uint8_t *deta
         *detail = g->state;
         return GS_STATUS_BAD_STATE;
     }
-    g->lift_ignore = (uint8_t)GS_CFG(c, IGNORE_AFTER_LIFT);
-    gs_app_event(GS_EVENT_KIND_LIFTED, 0, g->lift_ignore);
+    /* blind for as many r values as the paper's ignore_after_lift non-overlapping windows held */
+    g->lift_ignore = (uint16_t)(GS_CFG(c, IGNORE_AFTER_LIFT) * g->det.window);
+    gs_app_event(GS_EVENT_KIND_LIFTED, 0, GS_CFG(c, IGNORE_AFTER_LIFT));
     return GS_STATUS_OK;
 }
 
@@ -158,16 +159,19 @@ static void holding(struct gs_grip *g, const struct gs_config *c, const uint16_t
     uint32_t d = 0;
     if (!g->det.has_ref) {
         gs_detector_capture(&g->det, f, (uint8_t)GS_CFG(c, CORRELATION_WINDOW)); /* X had zero variance */
-    } else if (gs_detector_update(&g->det, f, &d)) {
-        g->det_produced = 1;
-        g->det_value = d;
-        uint8_t ignored = g->state == GS_GRIP_STATE_COMPENSATING || t < g->holdoff_until;
-        if (g->lift_ignore > 0) {
+    } else {
+        uint8_t produced = gs_detector_update(&g->det, f, &d);
+        uint8_t ignored = g->lift_ignore > 0;   /* counts r values, whether a window ends or not */
+        if (ignored)
             g->lift_ignore--;
-            ignored = 1;
+        if (produced) {
+            g->det_produced = 1;
+            g->det_value = d;
+            if (g->state == GS_GRIP_STATE_COMPENSATING || t < g->holdoff_until)
+                ignored = 1;
+            if (!ignored && d > (uint32_t)GS_CFG(c, SLIP_THRESHOLD_MICRO))
+                slip(g, c, t, d, total);
         }
-        if (!ignored && d > (uint32_t)GS_CFG(c, SLIP_THRESHOLD_MICRO))
-            slip(g, c, t, d, total);
     }
     if (g->state == GS_GRIP_STATE_COMPENSATING) {
         if (g->ramp) {

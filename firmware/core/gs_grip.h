@@ -20,7 +20,7 @@ struct gs_grip {
     uint8_t angle_valid;      /* 0 after reset: the servo is not driven until a command moves it */
     uint8_t ramp;             /* compensation ramp running */
     uint8_t compensations;
-    uint8_t lift_ignore;      /* determinants still to ignore after grip_lift */
+    uint16_t lift_ignore;     /* r values still blind after grip_lift (ignore_after_lift x N) */
     int32_t angle;            /* commanded angle, cdeg */
     int32_t acc;              /* closing: the angle in 1/1000 cdeg */
     int32_t target;           /* compensation ramp target, cdeg */

@@ -5,6 +5,8 @@ import pytest
 from gripsense.protocol import generated as g
 from gripsense.slip.grip import GripCore, pressure_pa, pulse_us
 
+DEFAULT_WINDOW = g.CONFIG_PARAMS["correlation_window"].default
+
 K = g.EventKind
 BASE = [540, 360, 180, 90, 510, 330, 168, 72]
 
@@ -81,7 +83,7 @@ def test_slip_is_detected_and_compensated_once_per_holdoff():
     assert comps[0].value == core.config["open_angle_cdeg"] + core.config["compensation_step_cdeg"]
 
 
-def test_ignore_after_lift_counts_determinants():
+def test_ignore_after_lift_blinds_that_many_windows_of_samples():
     def lifted_run(ignore):
         core = gripping_core(ignore_after_lift=ignore, holdoff_after_compensation_ms=10000)
         run(core, held, 200)                        # a quiet hold
@@ -94,15 +96,16 @@ def test_ignore_after_lift_counts_determinants():
             if res.determinant is not None:
                 dets.append((res.t, res.determinant))
             slips += [e.t for e in res.events if e.kind == K.SLIP_DETECTED]
-        return dets, slips
+        return dets, slips, t_lift
 
-    dets, _ = lifted_run(0)
+    dets, _, t_lift = lifted_run(0)
     threshold = 5000
     assert sum(d > threshold for _, d in dets) >= 5      # the shifting pattern keeps triggering
     for ignore in (0, 1, 3, 7):
-        d_k, slips = lifted_run(ignore)
+        d_k, slips, _ = lifted_run(ignore)
         assert d_k == dets                                # ignoring changes decisions, not determinants
-        expected = next(t for i, (t, d) in enumerate(dets) if i >= ignore and d > threshold)
+        # blind for ignore x N r values, the span of that many non-overlapping windows
+        expected = next(t for t, d in dets if t >= t_lift + ignore * DEFAULT_WINDOW and d > threshold)
         assert slips[:1] == [expected]
 
 

@@ -111,15 +111,15 @@ SEAL_AT_410_PA = -62475
 # Window 61: the determinant is (61 a + (9 a >> 8)) // N, which at the default N = 8 moves in steps
 # of 7-8 millionths (4997, 5004), so a threshold of 4999, 5000 or 5001 decides alike there; at N = 61
 # every integer is reachable. The seeds were found by searching _noisy_hold for a first determinant
-# at or above the threshold that equals it. Window 4 divides the 1500 ms hold-off, so a determinant
+# at or above the threshold that equals it (again when the windows began to overlap). Window 4 divides the 1500 ms hold-off, so a determinant
 # falls on the very sample the hold-off ends (at N = 8 none does).
 BOUNDARY_CASES = {
     "real_holdoff_sustained_slip": (lambda: _sustained_slip(4000), {}, "holdoff_after_compensation_ms", (1499, 1501)),
     "real_holdoff_ends_on_a_determinant": (lambda: _sustained_slip(3400), {"correlation_window": 4},
                                            "holdoff_after_compensation_ms", (1499, 1501)),
-    "determinant_equal_to_threshold": (lambda: _noisy_hold(308, 254, 38), {"correlation_window": 61},
+    "determinant_equal_to_threshold": (lambda: _noisy_hold(907, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (4999,)),
-    "determinant_one_over_threshold": (lambda: _noisy_hold(5838, 254, 38), {"correlation_window": 61},
+    "determinant_one_over_threshold": (lambda: _noisy_hold(2817, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (5001,)),
     "force_equal_to_contact_threshold": (lambda: _step_to([180] + [0] * 7 + [921]),
                                          {"contact_threshold_mn": CONTACT_AT_180_MN}, "contact_threshold_mn",
@@ -151,7 +151,9 @@ def test_real_holdoff_compensates_every_one_and_a_half_seconds(native):
     """On the defaults a sustained slip is compensated, then ignored for the paper's 1.5 s, then again."""
     out = run_native(native, Trace(adc=_sustained_slip(4000), commands=GRIP_CLOSE))
     comps = [e["t"] for e in out["events"] if e["kind"] == "compensation_applied"]
-    assert len(comps) == 3 and all(1500 <= b - a < 1500 + 8 for a, b in zip(comps, comps[1:]))
+    # the next one within two windows: the synthetic slip's 64-sample cycle puts its determinants below
+    # the threshold for a few samples right after the first hold-off
+    assert len(comps) == 3 and all(1500 <= b - a < 1500 + 2 * 8 for a, b in zip(comps, comps[1:]))
 
 
 def test_every_default_the_core_reports_is_the_protocol_definitions(unlocked):

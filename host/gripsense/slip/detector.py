@@ -7,7 +7,8 @@ r series is the slip determinant; slip when it exceeds 0.005. Here in integers, 
 - centre: d_i = 8*v_i - sum(v) (exact), then scale so that max|d_i| lies in [2**13, 2**14);
 - the reference becomes a Q15 unit vector u_i = trunc(d_i * 32768 / isqrt(sum d**2)) once;
 - per sample r = trunc(sum(u_i * e_i) / isqrt(sum e**2)), clamped to +-32767 (Q15);
-- windows of N r values that do not overlap; bin 1 of (r_n - r_0) with Q15 twiddles;
+- windows of the last N r values, one every hop(N) = max(1, N // 4) r values once N exist (they
+  overlap); bin 1 of (r_n - r_0) with Q15 twiddles, r_0 the window's oldest r;
 - determinant in millionths = (2/N) * |bin 1| / 32768 * 1e6, computed as (61a + (9a >> 8)) / N.
 """
 
@@ -103,6 +104,18 @@ def determinant_micro(re: int, im: int, window: int) -> int:
     return (61 * a + ((9 * a) >> 8)) // window
 
 
+def hop(window: int) -> int:
+    """r values between two determinants: N // 4, so that a slip waits at most a quarter window for a
+    decision (non-overlapping windows let a slip that starts just after a window's start wait up to 2N
+    samples, and split its change over two windows); at most 7 windows are open at once."""
+    return max(1, window // 4)
+
+
+def window_ends(count: int, window: int) -> bool:
+    """Whether the count-th r value since the capture (1, 2, ...) completes a window."""
+    return count >= window and (count - window) % hop(window) == 0
+
+
 def window_determinant(r_values) -> int:
     """The determinant of one complete window of r values (Q15), as the detector computes it."""
     n_window = len(r_values)
@@ -120,18 +133,17 @@ def window_determinant(r_values) -> int:
 class SlipDetector:
     """Stateful detector of one grip: capture the reference, then feed one sample per call.
 
-    `update` returns the new determinant (millionths) when a window completes, else None.
-    The window length is latched at capture; config changes apply at the next grip.
+    `update` returns the new determinant (millionths) when a window completes, else None: over the
+    last `window` r values, every hop(window) samples once that many exist. The window length is
+    latched at capture; config changes apply at the next grip.
     """
 
     window: int = 16
     unit_x: list[int] | None = None
     r_q15: int = 0                 # latest r (0 before a reference exists)
     last_determinant: int = 0      # latest completed determinant (0 before the first)
-    _n: int = 0                    # index of the next r in the current window
-    _first: int = 0
-    _re: int = 0
-    _im: int = 0
+    count: int = 0                 # r values since the capture
+    _recent: list[int] = field(default_factory=list)   # the last `window` r values, oldest first
     determinants: int = field(default=0)  # completed windows since the capture
 
     @property
@@ -145,7 +157,8 @@ class SlipDetector:
         self.r_q15 = 0
         self.last_determinant = 0
         self.determinants = 0
-        self._n = self._re = self._im = self._first = 0
+        self.count = 0
+        self._recent = []
         return self.unit_x is not None
 
     def update(self, forces_mn) -> int | None:
@@ -154,17 +167,11 @@ class SlipDetector:
             return None
         r = pearson_q15(self.unit_x, forces_mn)
         self.r_q15 = r
-        if self._n == 0:
-            self._first = r
-        delta = clamp(r - self._first, -Q15_MAX, Q15_MAX)
-        c, s = twiddle(self._n, self.window)
-        self._re += q15_product(delta, c)
-        self._im += q15_product(delta, s)
-        self._n += 1
-        if self._n < self.window:
+        self._recent = (self._recent + [r])[-self.window:]
+        self.count += 1
+        if not window_ends(self.count, self.window):
             return None
-        det = determinant_micro(self._re, self._im, self.window)
-        self._n = self._re = self._im = 0
+        det = window_determinant(self._recent)
         self.last_determinant = det
         self.determinants += 1
         return det

@@ -279,8 +279,9 @@ class GripCore:
     def _cmd_grip_lift(self, f):
         if self.state not in (GripState.HOLDING, GripState.COMPENSATING):
             return Reply.nak(Status.BAD_STATE, int(self.state))
-        self._lift_ignore = self.config["ignore_after_lift"]
-        self._emit(EventKind.LIFTED, 0, self._lift_ignore)
+        # blind for as many r values as the paper's ignore_after_lift non-overlapping windows held
+        self._lift_ignore = self.config["ignore_after_lift"] * self.detector.window
+        self._emit(EventKind.LIFTED, 0, self.config["ignore_after_lift"])
         return Reply.ack()
 
     def _cmd_grip_open(self, f):
@@ -409,15 +410,16 @@ class GripCore:
     def _holding(self, t, forces, total) -> int | None:
         cfg = self.config
         determinant = None
+        lift_blind = False
         if not self.detector.has_reference:
             self.detector.capture(forces, cfg["correlation_window"])   # X had zero variance: retry
         else:
             determinant = self.detector.update(forces)
-        if determinant is not None:
-            ignored = self.state == GripState.COMPENSATING or t < self._holdoff_until
-            if self._lift_ignore > 0:
+            lift_blind = self._lift_ignore > 0           # counts r values, whether a window ends or not
+            if lift_blind:
                 self._lift_ignore -= 1
-                ignored = True
+        if determinant is not None:
+            ignored = self.state == GripState.COMPENSATING or t < self._holdoff_until or lift_blind
             if not ignored and determinant > cfg["slip_threshold_micro"]:
                 self._slip(t, determinant, total)
         if self.state == GripState.COMPENSATING:
