@@ -63,11 +63,6 @@ uint16_t gs_isqrt32(uint32_t v)
     return (uint16_t)res;
 }
 
-static int32_t shr_floor(int32_t x, uint8_t n)
-{
-    return x >= 0 ? x >> n : ~((~x) >> n);
-}
-
 static int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
 {
     return x < lo ? lo : x > hi ? hi : x;
@@ -127,7 +122,7 @@ uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uin
     int16_t d[8];
     gs_detector_clear(det);
     det->window = window;
-    det->hop = (uint8_t)(window >= 4 ? window >> 2 : 1);   /* max(1, N / 4) */
+    det->hop = (uint8_t)(window >= 2 ? window >> 1 : 1);   /* max(1, N / 2) */
     det->phase_whole = (uint16_t)(1024u / window);   /* 1024 = whole N + part, for the phase steps */
     det->phase_part = (uint8_t)(1024u % window);
     if (!centred(x_mn, d))
@@ -155,10 +150,15 @@ int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8
     return (int16_t)clamp32(p < 0 ? -q : q, -32767, 32767);
 }
 
-/* |a|, |b| <= 32767: a 16 x 16 product, not avr-gcc's 32 x 32 one. */
+/* floor((a b + 2^14) / 2^15) for |a|, |b| <= 32767: a 16 x 16 product, not avr-gcc's 32 x 32 one, and
+   the shift by 15 taken as bits 15..30 of the sum's two's complement (bytes 2-3 shifted once, and bit
+   15): a 15-step shift is a loop of 15 four-byte shifts on the AVR, run for every term of every open
+   window. |result| <= 32767, so those 16 bits and their sign are the whole value. */
 static int32_t q15_mul(int16_t a, int16_t b)
 {
-    return shr_floor((int32_t)a * b + 16384, 15);
+    uint32_t v = (uint32_t)((int32_t)a * b + 16384);
+    uint16_t q = (uint16_t)(((uint16_t)(v >> 16) << 1) | ((uint16_t)v >> 15));
+    return (q & 0x8000u) ? -(int32_t)(uint16_t)(~q + 1u) : (int32_t)q;
 }
 
 uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
@@ -171,7 +171,15 @@ uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
     x >>= k;
     y >>= k;
     uint32_t a = (uint32_t)gs_isqrt32(x * x + y * y) << k;
-    return (61 * a + ((9 * a) >> 8)) / window;
+    uint32_t d = 61 * a + ((9 * a) >> 8);
+    /* the same floor without a 32-bit division at the default N = 8 (and every power of two): with
+       overlapping windows a determinant is computed every N / 2 samples */
+    if ((window & (window - 1)) == 0) {
+        while (window >>= 1)
+            d >>= 1;
+        return d;
+    }
+    return d / window;
 }
 
 /* Adds r to one open window; returns 1 and its determinant in *d when that completes it. */

@@ -13,14 +13,15 @@ struct gs_window {
     uint16_t phase;      /* floor(n * 1024 / N) for the next r */
 };
 
-/* Windows overlap: one starts every hop = max(1, N / 4) r values, so at most ceil(N / hop) <= 7 are open. */
-#define GS_DETECTOR_SLOTS 7
+/* Windows overlap: one starts every hop = max(1, N / 2) r values, so at most floor((N - 1) / hop) + 1 <= 3
+   are open (N >= 4). */
+#define GS_DETECTOR_SLOTS 3
 
 struct gs_detector {
     int16_t u[8];        /* the reference X as a Q15 unit vector (3.3) */
     uint8_t has_ref;     /* 0 until a capture with non-zero variance */
     uint8_t window;      /* N, latched at the capture */
-    uint8_t hop;         /* r values between window starts, max(1, N / 4) */
+    uint8_t hop;         /* r values between window starts, max(1, N / 2) */
     uint8_t to_start;    /* r values until the next window starts (0: this one) */
     int16_t r_q15;       /* latest r (0 before any) */
     uint32_t last_det;   /* latest determinant in millionths (0 before any) */

@@ -119,7 +119,7 @@ BOUNDARY_CASES = {
                                            "holdoff_after_compensation_ms", (1499, 1501)),
     "determinant_equal_to_threshold": (lambda: _noisy_hold(907, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (4999,)),
-    "determinant_one_over_threshold": (lambda: _noisy_hold(2817, 254, 38), {"correlation_window": 61},
+    "determinant_one_over_threshold": (lambda: _noisy_hold(2023, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (5001,)),
     "force_equal_to_contact_threshold": (lambda: _step_to([180] + [0] * 7 + [921]),
                                          {"contact_threshold_mn": CONTACT_AT_180_MN}, "contact_threshold_mn",

@@ -42,6 +42,21 @@ def test_a_pulse_restarted_inside_the_detecting_millisecond_is_the_new_pulse():
     from gripsense.firmware_sim.bench import slip_latency
     from gripsense.firmware_sim.closed_loop import PickRun
     run = PickRun(jerk_ms=3142, slide_onsets_ms=[3142], event_times=[(3152, "slip_detected")],
+                  events=[(3151, "slip_detected", 0, 9000)], telemetry=[(3141, 3140)],
                   pulse_rises_ms=[(3112.18, 1104.1), (3132.18, 1104.0), (3151.53, 1105.1), (3171.53, 1126.9)])
     lat = slip_latency(run, 25)
     assert lat.pulse_ms == pytest.approx(9.53, abs=0.01)
+
+
+def test_the_detection_is_the_firmware_sample_not_the_events_arrival():
+    # Seed 30 of the benchmark after the windows began to overlap: sample 3151 decided (run ms 3151,
+    # telemetry of sample t arrives at t + 1), its frame restart rose at 3151.81 ms, but the event came
+    # in behind a telemetry frame at 3153 ms. Timed from the arrival the restarted pulse read as the
+    # width before the compensation and the latency as 25.8 ms, one frame too long.
+    from gripsense.firmware_sim.closed_loop import PickRun
+    run = PickRun(jerk_ms=3145, slide_onsets_ms=[3146], event_times=[(3153, "slip_detected")],
+                  events=[(3151, "slip_detected", 0, 23475)], telemetry=[(3141, 3140), (3152, 3150)],
+                  pulse_rises_ms=[(3112.21, 1109.0), (3132.21, 1108.937), (3151.81, 1110.0), (3171.81, 1132.0)])
+    lat = slip_latency(run, 30)
+    assert lat.detection_ms == 6
+    assert lat.pulse_ms == pytest.approx(5.81, abs=0.01)

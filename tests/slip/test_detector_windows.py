@@ -1,4 +1,4 @@
-"""Overlapping detector windows (firmware/BEHAVIOUR.md 3.5): a determinant every max(1, N // 4) r values."""
+"""Overlapping detector windows (firmware/BEHAVIOUR.md 3.5): a determinant every max(1, N // 2) r values."""
 
 import pytest
 
@@ -11,7 +11,7 @@ Y = [260, 120, 400, 50, 250, 110, 380, 40]    # the same forces moved across the
 
 
 @pytest.mark.parametrize("window", [4, 5, 7, 8, 11, 16, 61, 64])
-def test_a_determinant_every_quarter_window_over_the_last_n_r_values(window):
+def test_a_determinant_every_half_window_over_the_last_n_r_values(window):
     det = SlipDetector()
     det.capture(X, window)
     rs, produced = [], []
@@ -23,7 +23,7 @@ def test_a_determinant_every_quarter_window_over_the_last_n_r_values(window):
             produced.append((k + 1, d))
             assert d == window_determinant(rs[-window:])
     assert [n for n, _ in produced] == list(range(window, 3 * window + 6, hop(window)))
-    assert hop(window) == max(1, window // 4)
+    assert hop(window) == max(1, window // 2)
 
 
 def _first_slip(step_at: int, window: int, samples: int = 200) -> int | None:

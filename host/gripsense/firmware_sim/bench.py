@@ -10,7 +10,8 @@
 - Latency, closed loop with the physics: the bottle is lifted, then the arm jerks upwards while the
   detector is armed. Over `slips` runs (>= 50 by default; seeds from `seed` on, the jerk moved by
   0-19 ms so that the slip falls at every phase of the 20 ms servo frame): from the slide onset in
-  the physics model to the slip event (slip_to_detection_ms), to the rising edge of the first wider
+  the physics model to the sample that decided the slip (its firmware time_ms on the run's clock, not
+  the event's arrival on the UART; slip_to_detection_ms), to the rising edge of the first wider
   servo pulse measured on D11 (slip_to_servo_ms_median, _p95; slip_to_servo_ms = the median), and
   to the servo standing at the compensated angle, modelled from the MG995 datasheet speed
   (slip_to_servo_reached_ms_median, _p95). Beside them, the p95 the same runs would give if the new
@@ -158,15 +159,20 @@ def _reached_ms(rises: list[tuple[float, float]], start_width: float, final_widt
 
 def slip_latency(run: PickRun, seed: int) -> SlipLatency | None:
     """The provoked slip of one closed-loop run, or None when the jerk caused none the detector caught."""
-    if run.jerk_ms is None:
+    if run.jerk_ms is None or not run.telemetry:
         return None
-    slips = [t for t, k in run.event_times if k == "slip_detected" and t >= run.jerk_ms]
+    # The firmware's own sample clock, not the arrival of the event on the UART: behind a telemetry
+    # frame in the queue the event arrives a millisecond or two after the sample that decided, when the
+    # restarted frame has already risen (read as the width before the compensation, the latency came out
+    # one whole frame long). Telemetry of sample t arrives in run millisecond t + offset at the earliest.
+    offset = min(ms - fw for ms, fw in run.telemetry)
+    slips = [t + offset for t, k, _, _ in run.events if k == "slip_detected" and t + offset >= run.jerk_ms]
     if not slips:
         return None
     detected = slips[0]
     onsets = [t for t in run.slide_onsets_ms if run.jerk_ms <= t <= detected]
-    # Event times are whole milliseconds: the detecting sample ran in the millisecond before its
-    # stamp, and a frame it restarted may rise inside that millisecond, before the stamp.
+    # The decision's stamp is a whole millisecond: the detecting sample ran in the millisecond before
+    # it, and a frame it restarted may rise inside that millisecond, before the stamp.
     decided = detected - SAMPLE_MS
     before = [(t, w) for t, w in run.pulse_rises_ms if t <= decided]
     if not onsets or not before:

@@ -7,7 +7,7 @@ r series is the slip determinant; slip when it exceeds 0.005. Here in integers, 
 - centre: d_i = 8*v_i - sum(v) (exact), then scale so that max|d_i| lies in [2**13, 2**14);
 - the reference becomes a Q15 unit vector u_i = trunc(d_i * 32768 / isqrt(sum d**2)) once;
 - per sample r = trunc(sum(u_i * e_i) / isqrt(sum e**2)), clamped to +-32767 (Q15);
-- windows of the last N r values, one every hop(N) = max(1, N // 4) r values once N exist (they
+- windows of the last N r values, one every hop(N) = max(1, N // 2) r values once N exist (they
   overlap); bin 1 of (r_n - r_0) with Q15 twiddles, r_0 the window's oldest r;
 - determinant in millionths = (2/N) * |bin 1| / 32768 * 1e6, computed as (61a + (9a >> 8)) / N.
 """
@@ -105,10 +105,11 @@ def determinant_micro(re: int, im: int, window: int) -> int:
 
 
 def hop(window: int) -> int:
-    """r values between two determinants: N // 4, so that a slip waits at most a quarter window for a
+    """r values between two determinants: N // 2, so that a slip waits at most half a window for a
     decision (non-overlapping windows let a slip that starts just after a window's start wait up to 2N
-    samples, and split its change over two windows); at most 7 windows are open at once."""
-    return max(1, window // 4)
+    samples, and split its change over two windows). A hop of N // 4 decided the latency bench's slips
+    earlier still (offline p95 16 ms against 19) but took the AVR's CPU share to 0.54 (limit 0.5)."""
+    return max(1, window // 2)
 
 
 def window_ends(count: int, window: int) -> bool:
