@@ -60,8 +60,9 @@ def test_analyze_uses_first_hold_row_and_the_lift_rule():
     res = analyze(trace)
     assert res.reference_t_s == pytest.approx(0.100)
     ignored = [d for d in res.determinants if d["ignored"]]
-    assert len(ignored) >= 3 and all(d["t_s"] > 0.2 for d in ignored[:3])
-    assert res.slip_events and res.slip_events[0]["t_s"] > ignored[2]["t_s"]
+    # the lift row's sample and the next ones, ignore_after_lift x correlation_window = 24 samples
+    assert len(ignored) >= 3 and all(d["t_s"] >= 0.2 for d in ignored[:3])
+    assert res.slip_events and res.slip_events[0]["t_s"] == pytest.approx(0.224)
 
 
 def test_slip_plot_writes_a_png(bottle_trace, tmp_path, capsys):

@@ -36,7 +36,9 @@ def test_bench_reports_cycle_exact_numbers(capsys):
     assert abs(r["samples_processed_hz"] - r["sample_rate_hz"]) < 2   # the firmware's clock kept up
     assert 0 < r["isr_share"] < r["cpu_share"] < 1
     assert r["max_pass_us"] < 2000                                  # never two samples behind
-    assert r["slip_to_servo_ms"] is not None and 0 < r["slip_to_detection_ms"] < r["slip_to_servo_ms"] < 200
+    # the detection is stamped at the end of the millisecond its sample ran in: the restarted frame's
+    # pulse may rise inside that millisecond, up to 1 ms before the stamp
+    assert r["slip_to_servo_ms"] is not None and 0 < r["slip_to_detection_ms"] < r["slip_to_servo_ms"] + 1 < 201
     assert r["slips_measured"] == 3 and r["slip_to_servo_ms"] == r["slip_to_servo_ms_median"]
     assert r["slip_to_servo_ms_median"] <= r["slip_to_servo_ms_p95"] < r["slip_to_servo_reached_ms_p95"]
     assert r["slip_to_servo_ms_p95"] <= r["slip_to_servo_ms_p95_fixed_frames"]

@@ -2,7 +2,7 @@
 
 The trace is replayed sample by sample exactly as the firmware would see it: forces rounded to
 whole mN, X = the first `hold` row (or the first row when there is no phase column), a `lift`
-row arms the ignore-after-lift counter, and every slip decision starts the hold-off, counted in
+row blinds the detector for ignore_after_lift x correlation_window samples, and every slip decision starts the hold-off, counted in
 samples of the trace's own median period. With a phase column only the grip is scored: the
 rows from the first `hold` until the board opens again (`opening`/`open`, or `fault`); what
 follows the release, forces near zero, is no slip of anything held.
@@ -141,18 +141,18 @@ def analyze(trace: Trace, slip_threshold_micro: int = DEFAULTS["slip_threshold_m
     for i in range(start, _grip_end(trace, start)):
         mn = [int(round(f * 1000.0)) for f in trace.forces_n[i]]
         if trace.phase is not None and trace.phase[i] == "lift":
-            lift_ignore = ignore_after_lift
+            lift_ignore = ignore_after_lift * correlation_window   # r values, as the firmware counts them
         if not det.has_reference:
             if det.capture(mn, correlation_window):
                 out.reference_t_s = trace.t_s[i]
             continue
         d = det.update(mn)
+        lift_blind = lift_ignore > 0
+        if lift_blind:
+            lift_ignore -= 1
         if d is None:
             continue
-        ignored = i < holdoff_until
-        if lift_ignore > 0:
-            lift_ignore -= 1
-            ignored = True
+        ignored = i < holdoff_until or lift_blind
         out.determinants.append({"t_s": trace.t_s[i], "determinant": d / 1e6, "ignored": ignored})
         if not ignored and d > slip_threshold_micro:
             out.slip_events.append({"t_s": trace.t_s[i], "determinant": d / 1e6})
