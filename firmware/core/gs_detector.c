@@ -1,6 +1,7 @@
-/* Slip detector (firmware/BEHAVIOUR.md section 3): Pearson r in Q15, |DFT bin 1| per window of r. */
+/* Slip detector (firmware/BEHAVIOUR.md section 3): Pearson r in Q15, |DFT bin 1| of the last N r values. */
 #include "gs_detector.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #include "gs_fixed.h"
@@ -114,7 +115,9 @@ static uint32_t sum_squares(const int16_t d[8])
 
 void gs_detector_clear(struct gs_detector *det)
 {
-    memset(det, 0, sizeof *det);
+    /* not the term rings: an r's slot is read only once it has been written since the capture
+       (filled == N), and clearing 256 more bytes took the capture's pass past 1 ms on the AVR */
+    memset(det, 0, offsetof(struct gs_detector, term_re));
 }
 
 uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uint8_t window)
@@ -122,7 +125,6 @@ uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uin
     int16_t d[8];
     gs_detector_clear(det);
     det->window = window;
-    det->hop = (uint8_t)(window >= 2 ? window >> 1 : 1);   /* max(1, N / 2) */
     det->phase_whole = (uint16_t)(1024u / window);   /* 1024 = whole N + part, for the phase steps */
     det->phase_part = (uint8_t)(1024u % window);
     if (!centred(x_mn, d))
@@ -172,8 +174,8 @@ uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
     y >>= k;
     uint32_t a = (uint32_t)gs_isqrt32(x * x + y * y) << k;
     uint32_t d = 61 * a + ((9 * a) >> 8);
-    /* the same floor without a 32-bit division at the default N = 8 (and every power of two): with
-       overlapping windows a determinant is computed every N / 2 samples */
+    /* the same floor without a 32-bit division at the default N = 8 (and every power of two): a
+       determinant is computed at every sample */
     if ((window & (window - 1)) == 0) {
         while (window >>= 1)
             d >>= 1;
@@ -182,26 +184,21 @@ uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
     return d / window;
 }
 
-/* Adds r to one open window; returns 1 and its determinant in *d when that completes it. */
-static uint8_t window_add(struct gs_detector *det, struct gs_window *w, int16_t r, uint32_t *d)
+/* The next r's position: pos + 1 mod N, and its phase floor(pos * 1024 / N) without a division. */
+static void advance(struct gs_detector *det)
 {
-    if (w->n == 0)
-        w->first = r;
-    int32_t delta = clamp32((int32_t)r - w->first, -32767, 32767);
-    uint16_t p = w->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
-    w->re += q15_mul((int16_t)delta, cos1024(p));
-    w->im += q15_mul((int16_t)delta, sin1024(p));
-    w->phase = (uint16_t)(w->phase + det->phase_whole);
-    w->phase_rem = (uint8_t)(w->phase_rem + det->phase_part);
-    if (w->phase_rem >= det->window) {
-        w->phase_rem = (uint8_t)(w->phase_rem - det->window);
-        w->phase++;
+    if (++det->pos == det->window) {
+        det->pos = 0;
+        det->phase = 0;
+        det->phase_rem = 0;
+        return;
     }
-    if (++w->n < det->window)
-        return 0;
-    *d = gs_detector_determinant(w->re, w->im, det->window);
-    memset(w, 0, sizeof *w);
-    return 1;
+    det->phase = (uint16_t)(det->phase + det->phase_whole);
+    det->phase_rem = (uint8_t)(det->phase_rem + det->phase_part);
+    if (det->phase_rem >= det->window) {
+        det->phase_rem = (uint8_t)(det->phase_rem - det->window);
+        det->phase++;
+    }
 }
 
 uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro)
@@ -210,21 +207,22 @@ uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint
         return 0;
     int16_t r = gs_detector_pearson(det, y_mn);
     det->r_q15 = r;
-    uint8_t start = det->to_start == 0;
-    det->to_start = (uint8_t)(start ? det->hop - 1 : det->to_start - 1);
-    uint8_t done = 0;
-    uint32_t d = 0;
-    for (uint8_t i = 0; i < GS_DETECTOR_SLOTS; i++) {
-        struct gs_window *w = &det->win[i];
-        if (w->n == 0) {
-            if (!start)
-                continue;
-            start = 0;     /* the new window takes the first free slot */
-        }
-        done |= window_add(det, w, r, &d);
-    }
-    if (!done)
+    if (det->filled == 0)
+        det->r_ref = r;
+    int16_t x = (int16_t)clamp32((int32_t)r - det->r_ref, -32767, 32767);
+    /* add this r's terms and take out those of the r N values old, which had the same twiddle:
+       exact, so the sums never drift */
+    uint8_t i = det->pos;
+    int16_t tr = (int16_t)q15_mul(x, cos1024(det->phase)), ti = (int16_t)q15_mul(x, sin1024(det->phase));
+    uint8_t full = det->filled == det->window;   /* the slot holds the r N values old */
+    det->re += (int32_t)tr - (full ? det->term_re[i] : 0);
+    det->im += (int32_t)ti - (full ? det->term_im[i] : 0);
+    det->term_re[i] = tr;
+    det->term_im[i] = ti;
+    advance(det);
+    if (!full && ++det->filled < det->window)
         return 0;
+    uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
     det->last_det = d;
     *d_micro = d;
     return 1;

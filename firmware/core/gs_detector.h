@@ -4,30 +4,25 @@
 
 #include <stdint.h>
 
-/* One open window: the incremental bin-1 sum over its r values so far (3.5). */
-struct gs_window {
-    int32_t re, im;      /* bin-1 accumulators */
-    int16_t first;       /* the window's first r */
-    uint8_t n;           /* r values taken so far; 0 = the slot is free */
-    uint8_t phase_rem;   /* (n * 1024) mod N */
-    uint16_t phase;      /* floor(n * 1024 / N) for the next r */
-};
+#define GS_DETECTOR_MAX_WINDOW 64   /* correlation_window's maximum */
 
-/* Windows overlap: one starts every hop = max(1, N / 2) r values, so at most floor((N - 1) / hop) + 1 <= 3
-   are open (N >= 4). */
-#define GS_DETECTOR_SLOTS 3
-
+/* Bin 1 of the last N r values as two sliding sums (3.5): a determinant at every r value, O(1) each. */
 struct gs_detector {
     int16_t u[8];        /* the reference X as a Q15 unit vector (3.3) */
     uint8_t has_ref;     /* 0 until a capture with non-zero variance */
     uint8_t window;      /* N, latched at the capture */
-    uint8_t hop;         /* r values between window starts, max(1, N / 2) */
-    uint8_t to_start;    /* r values until the next window starts (0: this one) */
+    uint8_t filled;      /* r values so far, up to N */
+    uint8_t pos;         /* the next r's absolute index mod N */
     int16_t r_q15;       /* latest r (0 before any) */
+    int16_t r_ref;       /* the first r after the capture: the series' offset */
     uint32_t last_det;   /* latest determinant in millionths (0 before any) */
+    int32_t re, im;      /* sum over the last N of the terms below */
+    uint16_t phase;      /* floor(pos * 1024 / N) */
+    uint8_t phase_rem;   /* (pos * 1024) mod N */
     uint16_t phase_whole;
     uint8_t phase_part;  /* 1024 = phase_whole * N + phase_part */
-    struct gs_window win[GS_DETECTOR_SLOTS];
+    /* each r's terms, by pos; last, so that gs_detector_clear can leave them (valid once filled == N) */
+    int16_t term_re[GS_DETECTOR_MAX_WINDOW], term_im[GS_DETECTOR_MAX_WINDOW];
 };
 
 void gs_detector_clear(struct gs_detector *det);
@@ -35,7 +30,7 @@ void gs_detector_clear(struct gs_detector *det);
 uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uint8_t window);
 /* Pearson r of y with the reference, Q15, -32767..32767 (0 for zero variance). */
 int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8]);
-/* Feeds one sample; returns 1 and the determinant (millionths) when a window completes (at most one a sample). */
+/* Feeds one sample; returns 1 and the determinant (millionths) over the last N r values once N exist. */
 uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro);
 /* (2/N) |re + i im| / 32768 in millionths (3.5). */
 uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window);

@@ -89,7 +89,7 @@ def test_shifting_pattern_triggers():
         d = det.update(y)
         if d is not None:
             produced.append(d)
-    assert len(produced) == (64 - 16) // 8 + 1      # windows of 16, one every 8 r values
+    assert len(produced) == 64 - 16 + 1      # one at every r value once 16 exist
     assert max(produced) > 5000
 
 

@@ -111,7 +111,7 @@ SEAL_AT_410_PA = -62475
 # Window 61: the determinant is (61 a + (9 a >> 8)) // N, which at the default N = 8 moves in steps
 # of 7-8 millionths (4997, 5004), so a threshold of 4999, 5000 or 5001 decides alike there; at N = 61
 # every integer is reachable. The seeds were found by searching _noisy_hold for a first determinant
-# at or above the threshold that equals it (again when the windows began to overlap). Window 4 divides the 1500 ms hold-off, so a determinant
+# at or above the threshold that equals it (again when the windows began to overlap, and at hop 1). Window 4 divides the 1500 ms hold-off, so a determinant
 # falls on the very sample the hold-off ends (at N = 8 none does).
 BOUNDARY_CASES = {
     "real_holdoff_sustained_slip": (lambda: _sustained_slip(4000), {}, "holdoff_after_compensation_ms", (1499, 1501)),
@@ -119,7 +119,7 @@ BOUNDARY_CASES = {
                                            "holdoff_after_compensation_ms", (1499, 1501)),
     "determinant_equal_to_threshold": (lambda: _noisy_hold(907, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (4999,)),
-    "determinant_one_over_threshold": (lambda: _noisy_hold(2023, 254, 38), {"correlation_window": 61},
+    "determinant_one_over_threshold": (lambda: _noisy_hold(25, 254, 38), {"correlation_window": 61},
                                        "slip_threshold_micro", (5001,)),
     "force_equal_to_contact_threshold": (lambda: _step_to([180] + [0] * 7 + [921]),
                                          {"contact_threshold_mn": CONTACT_AT_180_MN}, "contact_threshold_mn",

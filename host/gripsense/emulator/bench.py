@@ -22,7 +22,7 @@ from gripsense.emulator.physics import World
 from gripsense.emulator.sensors import SensorChain
 from gripsense.objects import OBJECTS
 from gripsense.protocol import generated as g
-from gripsense.slip.detector import pearson_q15, reference_unit, window_determinant, window_ends
+from gripsense.slip.detector import determinant_series, pearson_q15, reference_unit
 from gripsense.slip.grip import GripCore, pulse_us
 
 SLIPPED_M, HELD_M, ONSET_M = 1e-3, 2e-4, 1e-4
@@ -136,16 +136,14 @@ def r_series(lift: Lift) -> list[int]:
 
 
 def window_determinants(r: list[int], lift_index: int, window: int, ignore_after_lift: int = 3) -> list[tuple[int, int]]:
-    """(sample index into forces_mn, determinant) of every window the firmware completes (one every
-    hop(window) r values, over the last `window`) that the lift rule does not ignore: the firmware is
-    blind for the ignore_after_lift x window samples from the lift command's on."""
+    """(sample index into forces_mn, determinant) of every determinant the firmware computes (one per
+    r value once `window` exist, over the last `window`) that the lift rule does not ignore: the
+    firmware is blind for the ignore_after_lift x window samples from the lift command's on."""
     out = []
-    for end in range(window, len(r) + 1):      # r[i] belongs to forces_mn[i + 1]: end is both
-        if not window_ends(end, window):
+    for end, d in enumerate(determinant_series(r, window), start=1):   # r[i] belongs to forces_mn[i + 1]
+        if d is None or 0 <= lift_index <= end < lift_index + ignore_after_lift * window:
             continue
-        if 0 <= lift_index <= end < lift_index + ignore_after_lift * window:
-            continue
-        out.append((end, window_determinant(r[end - window:end])))
+        out.append((end, d))
     return out
 
 

@@ -7,8 +7,9 @@ r series is the slip determinant; slip when it exceeds 0.005. Here in integers, 
 - centre: d_i = 8*v_i - sum(v) (exact), then scale so that max|d_i| lies in [2**13, 2**14);
 - the reference becomes a Q15 unit vector u_i = trunc(d_i * 32768 / isqrt(sum d**2)) once;
 - per sample r = trunc(sum(u_i * e_i) / isqrt(sum e**2)), clamped to +-32767 (Q15);
-- windows of the last N r values, one every hop(N) = max(1, N // 2) r values once N exist (they
-  overlap); bin 1 of (r_n - r_0) with Q15 twiddles, r_0 the window's oldest r;
+- a determinant at every r value once N exist, over the last N: bin 1 of x_n = r_n - r_ref (r_ref
+  the first r after the capture) with the Q15 twiddle of the absolute index n mod N, kept as two
+  sliding sums (add the new term, subtract the one N r values old: exact in integers, O(1));
 - determinant in millionths = (2/N) * |bin 1| / 32768 * 1e6, computed as (61a + (9a >> 8)) / N.
 """
 
@@ -104,39 +105,80 @@ def determinant_micro(re: int, im: int, window: int) -> int:
     return (61 * a + ((9 * a) >> 8)) // window
 
 
-def hop(window: int) -> int:
-    """r values between two determinants: N // 2, so that a slip waits at most half a window for a
-    decision (non-overlapping windows let a slip that starts just after a window's start wait up to 2N
-    samples, and split its change over two windows). A hop of N // 4 decided the latency bench's slips
-    earlier still (offline p95 16 ms against 19) but took the AVR's CPU share to 0.54 (limit 0.5)."""
-    return max(1, window // 2)
+def offset(r: int, r_ref: int) -> int:
+    """x = r - r_ref, clamped to Q15: the grip's r series relative to its first r. Bin 1 ignores a
+    constant only where the N twiddles sum to zero, which the Q15 table does for a power-of-two N
+    (the default 8); the offset keeps what leaks for other N to |mean x| x |sum of twiddles|."""
+    return clamp(r - r_ref, -Q15_MAX, Q15_MAX)
+
+
+def term(x: int, index: int, window: int) -> tuple[int, int]:
+    """The bin-1 terms of x at the absolute index: |bin 1| does not depend on where the window
+    starts (exactly so only in real arithmetic), so the twiddle of index n is that of n mod N."""
+    c, s = twiddle(index % window, window)
+    return q15_product(x, c), q15_product(x, s)
 
 
 def window_ends(count: int, window: int) -> bool:
-    """Whether the count-th r value since the capture (1, 2, ...) completes a window."""
-    return count >= window and (count - window) % hop(window) == 0
+    """Whether the count-th r value since the capture (1, 2, ...) gives a determinant: every one once
+    N exist (hop 1). Half-window hops made a slip wait up to N / 2 - 1 r values for the next window end."""
+    return count >= window
 
 
-def window_determinant(r_values) -> int:
-    """The determinant of one complete window of r values (Q15), as the detector computes it."""
+def window_determinant(r_values, start: int = 0, r_ref: int | None = None) -> int:
+    """The determinant over one window of r values (Q15) computed directly, O(N): `start` is the
+    absolute index of r_values[0] since the capture and `r_ref` the grip's first r (default: the
+    window's oldest, which with start 0 is the per-window DFT of the detector before hop 1)."""
     n_window = len(r_values)
+    ref = r_values[0] if r_ref is None else r_ref
     re = im = 0
-    first = r_values[0]
     for n, r in enumerate(r_values):
-        delta = clamp(r - first, -Q15_MAX, Q15_MAX)
-        c, s = twiddle(n, n_window)
-        re += q15_product(delta, c)
-        im += q15_product(delta, s)
+        c, s = term(offset(r, ref), start + n, n_window)
+        re += c
+        im += s
     return determinant_micro(re, im, n_window)
+
+
+@dataclass
+class SlidingBin1:
+    """Bin 1 of the last `window` values as two sliding sums: each push adds the new value's terms
+    and subtracts those of the value `window` pushes old (kept in rings, so no drift)."""
+
+    window: int
+    re: int = 0
+    im: int = 0
+    count: int = 0
+    _ring: list[tuple[int, int]] = field(default_factory=list)
+
+    def push(self, x: int) -> int | None:
+        """Adds x; the determinant (millionths) once `window` values exist, else None."""
+        if not self._ring:
+            self._ring = [(0, 0)] * self.window
+        i = self.count % self.window
+        c, s = term(x, self.count, self.window)
+        old_c, old_s = self._ring[i]
+        self.re += c - old_c
+        self.im += s - old_s
+        self._ring[i] = (c, s)
+        self.count += 1
+        return determinant_micro(self.re, self.im, self.window) if self.count >= self.window else None
+
+
+def determinant_series(r_values, window: int) -> list[int | None]:
+    """The detector's determinant after each r of a grip (r_values[0] the first after the capture)."""
+    if not r_values:
+        return []
+    sums = SlidingBin1(window)
+    return [sums.push(offset(r, r_values[0])) for r in r_values]
 
 
 @dataclass
 class SlipDetector:
     """Stateful detector of one grip: capture the reference, then feed one sample per call.
 
-    `update` returns the new determinant (millionths) when a window completes, else None: over the
-    last `window` r values, every hop(window) samples once that many exist. The window length is
-    latched at capture; config changes apply at the next grip.
+    `update` returns the new determinant (millionths) over the last `window` r values at every r
+    once that many exist, else None. The window length is latched at capture; config changes apply
+    at the next grip.
     """
 
     window: int = 16
@@ -144,7 +186,8 @@ class SlipDetector:
     r_q15: int = 0                 # latest r (0 before a reference exists)
     last_determinant: int = 0      # latest completed determinant (0 before the first)
     count: int = 0                 # r values since the capture
-    _recent: list[int] = field(default_factory=list)   # the last `window` r values, oldest first
+    r_ref: int = 0                 # the first r after the capture: the series' offset
+    _sums: SlidingBin1 = field(default_factory=lambda: SlidingBin1(16))
     determinants: int = field(default=0)  # completed windows since the capture
 
     @property
@@ -159,7 +202,8 @@ class SlipDetector:
         self.last_determinant = 0
         self.determinants = 0
         self.count = 0
-        self._recent = []
+        self.r_ref = 0
+        self._sums = SlidingBin1(window)
         return self.unit_x is not None
 
     def update(self, forces_mn) -> int | None:
@@ -168,11 +212,12 @@ class SlipDetector:
             return None
         r = pearson_q15(self.unit_x, forces_mn)
         self.r_q15 = r
-        self._recent = (self._recent + [r])[-self.window:]
+        if self.count == 0:
+            self.r_ref = r
         self.count += 1
-        if not window_ends(self.count, self.window):
+        det = self._sums.push(offset(r, self.r_ref))
+        if det is None:
             return None
-        det = window_determinant(self._recent)
         self.last_determinant = det
         self.determinants += 1
         return det
