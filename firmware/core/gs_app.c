@@ -167,7 +167,7 @@ static void telemetry(uint32_t t, const uint16_t force_mn[GS_FSR_CHANNELS])
     m.telemetry.time_ms = t;
     memcpy(m.telemetry.force_mn, force_mn, sizeof m.telemetry.force_mn);
     m.telemetry.correlation_q15 = gs_app.grip.det.r_q15;
-    m.telemetry.slip_determinant_micro = gs_app.grip.det.last_det;
+    m.telemetry.slip_determinant_micro = gs_detector_value(&gs_app.grip.det);
     m.telemetry.state = gs_app.grip.state;
     m.telemetry.servo_angle_cdeg = gs_app.grip.angle_valid ? (int16_t)gs_app.grip.angle : -1;
     m.telemetry.vacuum_pressure_pa = gs_app.pressure_pa;

@@ -201,7 +201,7 @@ static void advance(struct gs_detector *det)
     }
 }
 
-uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro)
+uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8])
 {
     if (!det->has_ref)
         return 0;
@@ -220,10 +220,34 @@ uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint
     det->term_re[i] = tr;
     det->term_im[i] = ti;
     advance(det);
-    if (!full && ++det->filled < det->window)
-        return 0;
-    uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
-    det->last_det = d;
-    *d_micro = d;
-    return 1;
+    return full || ++det->filled == det->window;
+}
+
+uint32_t gs_detector_value(const struct gs_detector *det)
+{
+    return det->filled == det->window && det->window ? gs_detector_determinant(det->re, det->im, det->window) : 0;
+}
+
+/* The smallest a (|bin 1|, 3.5) whose determinant exceeds t: D(a) = floor((61 a + (9 a >> 8)) / N)
+   = floor(15625 a / (256 N)), so D(a) > t iff a >= ceil(256 (t + 1) N / 15625), taken as
+   q = (t + 1) N = 15625 h + l and 256 h + ceil(256 l / 15625) to stay in 32 bits. */
+static uint32_t a_min_for(uint32_t t, uint8_t window)
+{
+    uint32_t q = (t + 1) * window, h = q / 15625, l = q % 15625;
+    return 256 * h + (256 * l + 15624) / 15625;
+}
+
+uint8_t gs_detector_above(struct gs_detector *det, uint32_t threshold)
+{
+    if (det->above_threshold != threshold) {   /* once per grip and threshold: two divisions */
+        uint32_t a = a_min_for(threshold, det->window);
+        det->a_min_sq = a > 46340 ? 0xFFFFFFFFu : a * a;
+        det->above_threshold = threshold;
+    }
+    uint32_t x = (uint32_t)(det->re < 0 ? -det->re : det->re), y = (uint32_t)(det->im < 0 ? -det->im : det->im);
+    if (x >= ((uint32_t)1 << 15) || y >= ((uint32_t)1 << 15))
+        return gs_detector_value(det) > threshold;   /* the magnitude's shift k > 0: the full computation */
+    /* k = 0: a = isqrt(s) >= a_min iff s >= a_min^2, and s < 2^31 never reaches the 0xFFFFFFFF marker */
+    uint32_t s = (uint32_t)(uint16_t)x * (uint16_t)x + (uint32_t)(uint16_t)y * (uint16_t)y;
+    return s >= det->a_min_sq;
 }

@@ -156,21 +156,19 @@ static void slip(struct gs_grip *g, const struct gs_config *c, uint32_t t, uint3
 
 static void holding(struct gs_grip *g, const struct gs_config *c, const uint16_t f[8], uint32_t total, uint32_t t)
 {
-    uint32_t d = 0;
     if (!g->det.has_ref) {
         gs_detector_capture(&g->det, f, (uint8_t)GS_CFG(c, CORRELATION_WINDOW)); /* X had zero variance */
     } else {
-        uint8_t produced = gs_detector_update(&g->det, f, &d);
+        uint8_t produced = gs_detector_update(&g->det, f);
         uint8_t ignored = g->lift_ignore > 0;   /* counts r values, whether a window ends or not */
         if (ignored)
             g->lift_ignore--;
         if (produced) {
             g->det_produced = 1;
-            g->det_value = d;
             if (g->state == GS_GRIP_STATE_COMPENSATING || t < g->holdoff_until)
                 ignored = 1;
-            if (!ignored && d > (uint32_t)GS_CFG(c, SLIP_THRESHOLD_MICRO))
-                slip(g, c, t, d, total);
+            if (!ignored && gs_detector_above(&g->det, (uint32_t)GS_CFG(c, SLIP_THRESHOLD_MICRO)))
+                slip(g, c, t, gs_detector_value(&g->det), total);
         }
     }
     if (g->state == GS_GRIP_STATE_COMPENSATING) {

@@ -27,8 +27,7 @@ struct gs_grip {
     int32_t ramp_start;       /* the angle when the compensation step began */
     uint32_t holdoff_until;   /* sample index */
     struct gs_detector det;
-    uint8_t det_produced;     /* this sample produced a determinant (det_value) */
-    uint32_t det_value;
+    uint8_t det_produced;     /* this sample produced a determinant (gs_detector_value) */
 };
 
 void gs_grip_init(struct gs_grip *g);

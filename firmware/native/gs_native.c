@@ -7,6 +7,8 @@
      codec ID HEX               -> codec ok HEX | codec err N   (generated decode, then encode)
      frame ID SEQ FLAGS HEX     -> frame HEX
      udiv NUM DEN               -> udiv FAST EXACT (gs_udiv_q16 and C's / ; quotient < 2^16)
+     above RE IM N T            -> above FAST D (gs_detector_above and gs_detector_value of bin-1 sums RE,
+                                   IM over N values, threshold T)
      calib K0..K15 F0..F15 A... -> calib F... : the fast conversion of the readings A, in order (its
                                    segment and last-value caches carry from one reading to the next)
      boot CAUSE                 -> a reset with the EEPROM as it is (the servo pulse kept unless CAUSE is
@@ -90,7 +92,7 @@ static void sample_and_report(const uint16_t adc[GS_FSR_CHANNELS + 1])
     while (gs_app_flush()) {
     }
     if (gs_app.grip.det_produced)
-        printf("d %lu %lu\n", (unsigned long)t, (unsigned long)gs_app.grip.det_value);
+        printf("d %lu %lu\n", (unsigned long)t, (unsigned long)gs_detector_value(&gs_app.grip.det));
     if (gs_app.grip.state != last_state) {
         last_state = gs_app.grip.state;
         printf("s %lu %u\n", (unsigned long)t, last_state);
@@ -142,6 +144,14 @@ static void command(char *line)
     } else if (!strcmp(cmd, "udiv")) {
         long num = arg(&save, 0), den = arg(&save, 1);
         printf("udiv %u %lu\n", gs_udiv_q16((uint32_t)num, (uint16_t)den), (unsigned long)((uint32_t)num / (uint16_t)den));
+    } else if (!strcmp(cmd, "above")) {
+        static struct gs_detector det;
+        gs_detector_clear(&det);
+        det.re = (int32_t)arg(&save, 0);
+        det.im = (int32_t)arg(&save, 0);
+        det.window = det.filled = (uint8_t)arg(&save, 8);
+        uint32_t t = (uint32_t)arg(&save, 5000);
+        printf("above %u %lu\n", gs_detector_above(&det, t), (unsigned long)gs_detector_value(&det));
     } else if (!strcmp(cmd, "calib")) {
         static struct gs_calib cal;
         for (int i = 0; i < GS_CALIBRATION_KNOTS; i++)

@@ -17,7 +17,7 @@
                          between samples ROUND-1 and ROUND)
      round               "round R": rounds started since power-up or the last reset
      reset               pulse the reset pin
-     pc ADDR             jump the CPU to a byte address (fault injection: a hung main loop)
+     pc ADDR             jump the CPU to a byte address with interrupts on (fault injection: a hung main loop)
      stats               "stats CYCLES ISR_CYCLES BUSY_CYCLES ROUNDS CONVERSIONS TX_BYTES MAX_PASS_CYCLES
                          EEPROM_WRITES EEPROM_CHANGED BAUD GARBLED ADC_LATE_CYCLES UART_OVERRUNS MAX_PASS_ROUND" (the longest main-loop
                          pass since the last stats; EEPROM bytes programmed and of those changed; the
@@ -190,6 +190,10 @@ static int lockstep(void)
         } else if (!strcmp(cmd, "pc")) {
             char *a = strtok_r(NULL, " \t\r\n", &save);
             board.avr->pc = a ? (avr_flashaddr_t)strtoul(a, NULL, 0) : 0;
+            /* a hung main loop runs with interrupts on: a jump that lands while an ISR or a cli()
+               section runs would otherwise keep I = 0, and the watchdog's interrupt-then-reset mode
+               never resets (its interrupt is never taken) */
+            board.avr->sreg[S_I] = 1;
         } else if (!strcmp(cmd, "stats")) {
             printf("stats %llu %llu %llu %llu %llu %llu %llu %llu %llu %u %llu %llu %llu %llu\n",
                    (unsigned long long)board.cycles_total, (unsigned long long)board.cycles_isr,

@@ -39,3 +39,34 @@ def test_fast_calibration_equals_the_reference_formula(native, table, readings, 
                     range(len(readings))]
     line = native.one("calib " + " ".join(map(str, knots + forces + readings)))
     assert [int(x) for x in line[1:]] == [adc_to_mn(knots, forces, a) for a in readings]
+
+
+def _a_min(threshold: int, window: int) -> int:
+    """The smallest |bin 1| whose determinant exceeds the threshold, by search in the reference."""
+    from gripsense.slip.detector import determinant_micro
+    a = threshold * window * 256 // 15625
+    while determinant_micro(a, 0, window) <= threshold:
+        a += 1
+    return a
+
+
+@pytest.mark.parametrize("window", [4, 8, 61, 64])
+@pytest.mark.parametrize("threshold", [1, 4999, 5000, 5001, 123457, 1000000])
+def test_threshold_test_without_the_square_root_is_exact_at_its_boundary(native, window, threshold):
+    """The C core decides D > threshold by comparing re^2 + im^2 with a_min^2 (no square root per
+    sample); on the boundary itself (a perfect square) and one below it, it must agree with D."""
+    from gripsense.slip.detector import determinant_micro
+    a = _a_min(threshold, window)
+    for re, im in ((a, 0), (0, -a), (a - 1, 0), (-(a - 1), 0)):
+        d = determinant_micro(re, im, window)
+        assert native.one(f"above {re} {im} {window} {threshold}") == ["above", str(int(d > threshold)), str(d)]
+
+
+@SETTINGS
+@given(st.one_of(st.integers(-32767, 32767), st.integers(-64 * 32767, 64 * 32767)),   # the fast path and the rest
+       st.one_of(st.integers(-32767, 32767), st.integers(-64 * 32767, 64 * 32767)), st.integers(4, 64),
+       st.one_of(st.integers(1, 20000), st.integers(1, 1000000)))
+def test_threshold_test_without_the_square_root_equals_the_determinant(native, re, im, window, threshold):
+    from gripsense.slip.detector import determinant_micro
+    d = determinant_micro(re, im, window)
+    assert native.one(f"above {re} {im} {window} {threshold}") == ["above", str(int(d > threshold)), str(d)]
