@@ -1,6 +1,7 @@
-/* Slip detector (firmware/BEHAVIOUR.md section 3): Pearson r in Q15, |DFT bin 1| per window of r. */
+/* Slip detector (firmware/BEHAVIOUR.md section 3): Pearson r in Q15, |DFT bin 1| of the last N r values. */
 #include "gs_detector.h"
 
+#include <stddef.h>
 #include <string.h>
 
 #include "gs_fixed.h"
@@ -63,11 +64,6 @@ uint16_t gs_isqrt32(uint32_t v)
     return (uint16_t)res;
 }
 
-static int32_t shr_floor(int32_t x, uint8_t n)
-{
-    return x >= 0 ? x >> n : ~((~x) >> n);
-}
-
 static int32_t clamp32(int32_t x, int32_t lo, int32_t hi)
 {
     return x < lo ? lo : x > hi ? hi : x;
@@ -119,7 +115,9 @@ static uint32_t sum_squares(const int16_t d[8])
 
 void gs_detector_clear(struct gs_detector *det)
 {
-    memset(det, 0, sizeof *det);
+    /* not the term rings: an r's slot is read only once it has been written since the capture
+       (filled == N), and clearing 256 more bytes took the capture's pass past 1 ms on the AVR */
+    memset(det, 0, offsetof(struct gs_detector, term_re));
 }
 
 uint8_t gs_detector_capture(struct gs_detector *det, const uint16_t x_mn[8], uint8_t window)
@@ -154,10 +152,15 @@ int16_t gs_detector_pearson(const struct gs_detector *det, const uint16_t y_mn[8
     return (int16_t)clamp32(p < 0 ? -q : q, -32767, 32767);
 }
 
-/* |a|, |b| <= 32767: a 16 x 16 product, not avr-gcc's 32 x 32 one. */
+/* floor((a b + 2^14) / 2^15) for |a|, |b| <= 32767: a 16 x 16 product, not avr-gcc's 32 x 32 one, and
+   the shift by 15 taken as bits 15..30 of the sum's two's complement (bytes 2-3 shifted once, and bit
+   15): a 15-step shift is a loop of 15 four-byte shifts on the AVR, run for every term of every open
+   window. |result| <= 32767, so those 16 bits and their sign are the whole value. */
 static int32_t q15_mul(int16_t a, int16_t b)
 {
-    return shr_floor((int32_t)a * b + 16384, 15);
+    uint32_t v = (uint32_t)((int32_t)a * b + 16384);
+    uint16_t q = (uint16_t)(((uint16_t)(v >> 16) << 1) | ((uint16_t)v >> 15));
+    return (q & 0x8000u) ? -(int32_t)(uint16_t)(~q + 1u) : (int32_t)q;
 }
 
 uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
@@ -170,35 +173,81 @@ uint32_t gs_detector_determinant(int32_t re, int32_t im, uint8_t window)
     x >>= k;
     y >>= k;
     uint32_t a = (uint32_t)gs_isqrt32(x * x + y * y) << k;
-    return (61 * a + ((9 * a) >> 8)) / window;
+    uint32_t d = 61 * a + ((9 * a) >> 8);
+    /* the same floor without a 32-bit division at the default N = 8 (and every power of two): a
+       determinant is computed at every sample */
+    if ((window & (window - 1)) == 0) {
+        while (window >>= 1)
+            d >>= 1;
+        return d;
+    }
+    return d / window;
 }
 
-uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8], uint32_t *d_micro)
+/* The next r's position: pos + 1 mod N, and its phase floor(pos * 1024 / N) without a division. */
+static void advance(struct gs_detector *det)
 {
-    if (!det->has_ref)
-        return 0;
-    int16_t r = gs_detector_pearson(det, y_mn);
-    det->r_q15 = r;
-    if (det->n == 0)
-        det->first = r;
-    int32_t delta = clamp32((int32_t)r - det->first, -32767, 32767);
-    uint16_t p = det->phase; /* floor(n * 1024 / N), kept incrementally: no division per sample */
-    det->re += q15_mul((int16_t)delta, cos1024(p));
-    det->im += q15_mul((int16_t)delta, sin1024(p));
+    if (++det->pos == det->window) {
+        det->pos = 0;
+        det->phase = 0;
+        det->phase_rem = 0;
+        return;
+    }
     det->phase = (uint16_t)(det->phase + det->phase_whole);
     det->phase_rem = (uint8_t)(det->phase_rem + det->phase_part);
     if (det->phase_rem >= det->window) {
         det->phase_rem = (uint8_t)(det->phase_rem - det->window);
         det->phase++;
     }
-    if (++det->n < det->window)
+}
+
+uint8_t gs_detector_update(struct gs_detector *det, const uint16_t y_mn[8])
+{
+    if (!det->has_ref)
         return 0;
-    det->phase = 0;
-    det->phase_rem = 0;
-    uint32_t d = gs_detector_determinant(det->re, det->im, det->window);
-    det->n = 0;
-    det->re = det->im = 0;
-    det->last_det = d;
-    *d_micro = d;
-    return 1;
+    int16_t r = gs_detector_pearson(det, y_mn);
+    det->r_q15 = r;
+    if (det->filled == 0)
+        det->r_ref = r;
+    int16_t x = (int16_t)clamp32((int32_t)r - det->r_ref, -32767, 32767);
+    /* add this r's terms and take out those of the r N values old, which had the same twiddle:
+       exact, so the sums never drift */
+    uint8_t i = det->pos;
+    int16_t tr = (int16_t)q15_mul(x, cos1024(det->phase)), ti = (int16_t)q15_mul(x, sin1024(det->phase));
+    uint8_t full = det->filled == det->window;   /* the slot holds the r N values old */
+    det->re += (int32_t)tr - (full ? det->term_re[i] : 0);
+    det->im += (int32_t)ti - (full ? det->term_im[i] : 0);
+    det->term_re[i] = tr;
+    det->term_im[i] = ti;
+    advance(det);
+    return full || ++det->filled == det->window;
+}
+
+uint32_t gs_detector_value(const struct gs_detector *det)
+{
+    return det->filled == det->window && det->window ? gs_detector_determinant(det->re, det->im, det->window) : 0;
+}
+
+/* The smallest a (|bin 1|, 3.5) whose determinant exceeds t: D(a) = floor((61 a + (9 a >> 8)) / N)
+   = floor(15625 a / (256 N)), so D(a) > t iff a >= ceil(256 (t + 1) N / 15625), taken as
+   q = (t + 1) N = 15625 h + l and 256 h + ceil(256 l / 15625) to stay in 32 bits. */
+static uint32_t a_min_for(uint32_t t, uint8_t window)
+{
+    uint32_t q = (t + 1) * window, h = q / 15625, l = q % 15625;
+    return 256 * h + (256 * l + 15624) / 15625;
+}
+
+uint8_t gs_detector_above(struct gs_detector *det, uint32_t threshold)
+{
+    if (det->above_threshold != threshold) {   /* once per grip and threshold: two divisions */
+        uint32_t a = a_min_for(threshold, det->window);
+        det->a_min_sq = a > 46340 ? 0xFFFFFFFFu : a * a;
+        det->above_threshold = threshold;
+    }
+    uint32_t x = (uint32_t)(det->re < 0 ? -det->re : det->re), y = (uint32_t)(det->im < 0 ? -det->im : det->im);
+    if (x >= ((uint32_t)1 << 15) || y >= ((uint32_t)1 << 15))
+        return gs_detector_value(det) > threshold;   /* the magnitude's shift k > 0: the full computation */
+    /* k = 0: a = isqrt(s) >= a_min iff s >= a_min^2, and s < 2^31 never reaches the 0xFFFFFFFF marker */
+    uint32_t s = (uint32_t)(uint16_t)x * (uint16_t)x + (uint32_t)(uint16_t)y * (uint16_t)y;
+    return s >= det->a_min_sq;
 }

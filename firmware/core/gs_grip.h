@@ -20,15 +20,14 @@ struct gs_grip {
     uint8_t angle_valid;      /* 0 after reset: the servo is not driven until a command moves it */
     uint8_t ramp;             /* compensation ramp running */
     uint8_t compensations;
-    uint8_t lift_ignore;      /* determinants still to ignore after grip_lift */
+    uint16_t lift_ignore;     /* r values still blind after grip_lift (ignore_after_lift x N) */
     int32_t angle;            /* commanded angle, cdeg */
     int32_t acc;              /* closing: the angle in 1/1000 cdeg */
     int32_t target;           /* compensation ramp target, cdeg */
     int32_t ramp_start;       /* the angle when the compensation step began */
     uint32_t holdoff_until;   /* sample index */
     struct gs_detector det;
-    uint8_t det_produced;     /* this sample produced a determinant (det_value) */
-    uint32_t det_value;
+    uint8_t det_produced;     /* this sample produced a determinant (gs_detector_value) */
 };
 
 void gs_grip_init(struct gs_grip *g);
