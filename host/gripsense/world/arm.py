@@ -69,6 +69,7 @@ TABLE_CONTACT_FROM_BODY = 2
 # A line that would exceed a joint's speed (acceleration) limit has its TCP speed (acceleration)
 # divided by the excess times this margin, then it is sampled and checked again.
 _SCALE_MARGIN = 1.02
+_SPLIT_SCALINGS = 6          # tries of slowing speed and acceleration each by its own excess, then uniform time scaling
 _LIMIT_TOL = 1e-9
 
 
@@ -277,28 +278,38 @@ class Lite6Trajectories:
                                         "of the way (a joint would jump); nothing moved; add a waypoint or move in joint space")
             q_nodes.append(q)
         spline = CubicSpline(s_nodes, np.array(q_nodes), axis=0)
-        for _ in range(12):
-            traj = JointTrajectory(spline(self._line_progress(length, angle, v, a)), self.dt_s)
+        v0 = v
+        for attempt in range(12):
+            # the turn is slowed with the line: its speed and acceleration scale as the TCP's (a
+            # line that is mostly a turn, timed by the turn, was never slowed before: a tool
+            # turned 60 deg on the spot could not be timed at all)
+            progress = self._line_progress(length, angle, v, a, sim.ROTATION_SPEED_RAD_S * v / v0,
+                                           sim.ROTATION_SPEED_RAD_S * a / v0)
+            traj = JointTrajectory(spline(progress), self.dt_s)
             traj.q_rad[0], traj.q_rad[-1] = q0, q_nodes[-1]
             rv, ra = self._limit_ratios(traj)
             if rv <= 1.0 and ra <= 1.0:
                 self.check(traj)
                 return traj
-            # Joint speed scales with the TCP speed; joint acceleration is dq/ds times the TCP's
-            # acceleration plus d2q/ds2 times its speed squared: lowering each by its own excess
-            # (not both by the worse one) keeps the cruise of a line whose only excess is in its
-            # ramps. Repeated, since the speed term feeds the acceleration.
-            if rv > 1.0:
-                v /= rv * _SCALE_MARGIN
-            if ra > 1.0:
-                a /= ra * _SCALE_MARGIN
+            if attempt < _SPLIT_SCALINGS:
+                # Joint speed scales with the TCP speed; joint acceleration is dq/ds times the TCP's
+                # acceleration plus d2q/ds2 times its speed squared: lowering each by its own excess
+                # (not both by the worse one) keeps the cruise of a line whose only excess is in its
+                # ramps. Repeated, since the speed term feeds the acceleration.
+                if rv > 1.0:
+                    v /= rv * _SCALE_MARGIN
+                if ra > 1.0:
+                    a /= ra * _SCALE_MARGIN
+            else:
+                # still over: the whole line played k times slower (speeds / k, accelerations / k^2),
+                # which brings both within their limits at once
+                k = max(rv, math.sqrt(ra), 1.0) * _SCALE_MARGIN
+                v, a = v / k, a / (k * k)
         raise UnsafeMotionError(f"world arm: could not time the line to {target!r} within the joint limits")
 
-    def _line_progress(self, length: float, angle: float, v: float, a: float) -> np.ndarray:
-        """Path parameter s in [0, 1] at every dt of a line: trapezoidal in length or in angle,
-        whichever takes longer, so position and orientation arrive together (as SimulatedLite6)."""
-        w = sim.ROTATION_SPEED_RAD_S
-        wa = w * a / v
+    def _line_progress(self, length: float, angle: float, v: float, a: float, w: float, wa: float) -> np.ndarray:
+        """Path parameter s in [0, 1] at every dt of a line: trapezoidal in length (v, a) or in angle
+        (w, wa), whichever takes longer, so position and orientation arrive together (as SimulatedLite6)."""
         lin_t = trapezoid_duration(length, v, a)
         rot_t = trapezoid_duration(angle, w, wa)
         dist, sp, ac, duration = (length, v, a, lin_t) if lin_t >= rot_t else (angle, w, wa, rot_t)
