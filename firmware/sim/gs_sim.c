@@ -140,18 +140,15 @@ static int lockstep(void)
                 if (v)
                     board.adc_counts[c] = (uint16_t)strtol(v, NULL, 0);
             }
-        } else if (!strcmp(cmd, "rx")) {
+        } else if (!strcmp(cmd, "rx") || !strcmp(cmd, "rxfe")) {
+            /* rxfe: the same bytes, each with a framing error (a break, a wrong baud rate) */
             int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
             if (n < 0)
                 printf("error bad hex\n");
+            else if (cmd[2])
+                sim_board_rx_framing_error(&board, buf, (uint32_t)n);
             else
                 sim_board_rx(&board, buf, (uint32_t)n);
-        } else if (!strcmp(cmd, "rxfe")) {
-            int n = unhex(strtok_r(NULL, " \t\r\n", &save), buf, sizeof buf);
-            if (n < 0)
-                printf("error bad hex\n");
-            else
-                sim_board_rx_framing_error(&board, buf, (uint32_t)n);
         } else if (!strcmp(cmd, "hold")) {
             char *us = strtok_r(NULL, " \t\r\n", &save);
             board.hold_until = board.avr->cycle + (us ? strtoull(us, NULL, 0) : 0) * 16;
