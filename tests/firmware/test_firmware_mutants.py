@@ -32,6 +32,15 @@ suites = ["tests/test_a.py"]
 """
 
 
+def _scratch_project(root: Path, name: str, source: str, test: str) -> Path:
+    """A project for tools/mutate to run on: src/NAME.py and its suite tests/test_NAME.py."""
+    (root / "src").mkdir(parents=True)
+    (root / "src" / f"{name}.py").write_text(source)
+    (root / "tests").mkdir()
+    (root / "tests" / f"test_{name}.py").write_text(test)
+    return root
+
+
 def test_the_shipped_list_applies_to_this_checkout():
     """Every listed original still occurs once in its file: a refactor that moves one fails here, not silently."""
     mutants = mutate.parse_list(mutate.DEFAULT_LIST.read_text())
@@ -97,12 +106,9 @@ def test_pytest_exit_codes_become_verdicts():
 
 def test_a_run_kills_a_mutant_its_suite_catches_and_reports_one_it_does_not(tmp_path):
     """End to end on a scratch project: the killed mutant, the survivor, the table and the exit status."""
-    (tmp_path / "src").mkdir()
-    (tmp_path / "src" / "limit.py").write_text("def over(x):\n    return x >= 3\n")
-    (tmp_path / "tests").mkdir()
-    (tmp_path / "tests" / "test_limit.py").write_text(
-        "import sys, pathlib\nsys.path.insert(0, str(pathlib.Path(__file__).parents[1] / 'src'))\n"
-        "from limit import over\n\ndef test_three_is_over():\n    assert over(3)\n")
+    _scratch_project(tmp_path, "limit", "def over(x):\n    return x >= 3\n",
+                     "import sys, pathlib\nsys.path.insert(0, str(pathlib.Path(__file__).parents[1] / 'src'))\n"
+                     "from limit import over\n\ndef test_three_is_over():\n    assert over(3)\n")
     listing = tmp_path / "mutants.toml"
     listing.write_text('''
 [[mutant]]
@@ -141,13 +147,10 @@ def test_a_killed_run_leaves_the_checkout_as_it_was_and_no_scratch_copy(tmp_path
     import signal
     import time
 
-    project = tmp_path / "project"
-    (project / "src").mkdir(parents=True)
-    (project / "src" / "slow.py").write_text("LIMIT = 3\n")
-    (project / "tests").mkdir()
-    (project / "tests" / "test_slow.py").write_text(
-        "import pathlib, time\n\ndef test_waits():\n"
-        "    pathlib.Path(__file__).parents[1].joinpath('started').write_text('x')\n    time.sleep(120)\n")
+    project = _scratch_project(tmp_path / "project", "slow", "LIMIT = 3\n",
+                               "import pathlib, time\n\ndef test_waits():\n"
+                               "    pathlib.Path(__file__).parents[1].joinpath('started').write_text('x')\n"
+                               "    time.sleep(120)\n")
     listing = tmp_path / "mutants.toml"
     listing.write_text(ONE.replace("src/a.c", "src/slow.py").replace('"x >= 3"', '"LIMIT = 3"')
                        .replace('"x > 3"', '"LIMIT = 4"').replace("tests/test_a.py", "tests/test_slow.py"))
