@@ -58,8 +58,12 @@ class PlaceArea:
         return bool(np.all(np.abs(np.array([x, y]) - self.centre) <= np.asarray(HALF_SIZE_M) + GAP_M)
                     and not self._near_pick(x, y, KEEP_OFF_PICK_M))
 
+    def _ij(self, xy: np.ndarray) -> np.ndarray:
+        """Grid indices of base-frame points (x, y)."""
+        return np.round((np.asarray(xy, float)[:, :2] - self.origin) / CELL_M).astype(int)
+
     def _cells(self, outline_xy: np.ndarray, slot) -> tuple[np.ndarray, np.ndarray] | None:
-        ij = np.round((outline_xy + np.asarray(slot)[:2] - self.origin) / CELL_M).astype(int)
+        ij = self._ij(outline_xy + np.asarray(slot)[:2])
         if ij.min() < 0 or ij[:, 0].max() >= self.used.shape[0] or ij[:, 1].max() >= self.used.shape[1]:
             return None
         return ij[:, 0], ij[:, 1]
@@ -98,7 +102,7 @@ class PlaceArea:
         grid = np.zeros_like(self.used)
         if points is None or len(points) == 0:
             return grid
-        ij = np.round((np.asarray(points, float)[:, :2] - self.origin) / CELL_M).astype(int)
+        ij = self._ij(points)
         ok = np.all((ij >= 0) & (ij < grid.shape), axis=1)
         grid[ij[ok, 0], ij[ok, 1]] = True
         return grid
