@@ -119,12 +119,6 @@ def term(x: int, index: int, window: int) -> tuple[int, int]:
     return q15_product(x, c), q15_product(x, s)
 
 
-def window_ends(count: int, window: int) -> bool:
-    """Whether the count-th r value since the capture (1, 2, ...) gives a determinant: every one once
-    N exist (hop 1). Half-window hops made a slip wait up to N / 2 - 1 r values for the next window end."""
-    return count >= window
-
-
 def window_determinant(r_values, start: int = 0, r_ref: int | None = None) -> int:
     """The determinant over one window of r values (Q15) computed directly, O(N): `start` is the
     absolute index of r_values[0] since the capture and `r_ref` the grip's first r (default: the
