@@ -191,13 +191,12 @@ def test_the_board_in_the_loop_grips_and_lifts_the_bottle_carried_by_the_arm():
     assert r.compensations and hold.sum() == 1000 and r.jaw_normal_n[hold].min() > 10.0
 
 
-@pytest.mark.parametrize("cell_file", [None, "cell.clearing.toml"])
-def test_a_line_that_is_mostly_a_turn_is_slowed_to_the_joint_limits(cell_file):
+@pytest.mark.parametrize("clearing", [False, True])
+def test_a_line_that_is_mostly_a_turn_is_slowed_to_the_joint_limits(clearing):
     """The tool turned on the spot (or nearly) is timed by its turn: slowing the line must slow the
     turn too. Before, a 60 deg turn of the tool in place could not be timed on either cell."""
-    from importlib import resources
-    path = None if cell_file is None else str(resources.files("gripsense").joinpath("data", cell_file))
-    planner = Lite6Trajectories(load_cell(path), "parallel")
+    from gripsense.clearing.scene import clearing_cell_path
+    planner = Lite6Trajectories(load_cell(clearing_cell_path() if clearing else None), "parallel")
     q0 = planner.ik(_down(0.25, 0.0, 0.20))
     for goal in (_down(0.25, 0.0, 0.20, yaw_deg=60.0), _down(0.25, 0.0, 0.25, yaw_deg=120.0)):
         traj = planner.linear_move(q0, goal)

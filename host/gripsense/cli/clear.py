@@ -67,7 +67,7 @@ def _clear(args) -> int:
                         profile=args.profile or "realistic", cell=_cell(args) if args.sim else args.cell,
                         run_dir=run_dir, quiet=args.quiet)
     if args.sim:
-        scene = _sim_scene(args, seed)
+        scene = _sim_scene(args, seed, opts)
     else:
         _bench_preflight(opts)
         scene = None                     # the bench's scene is what its camera sees
@@ -83,12 +83,13 @@ def _clear(args) -> int:
     return 3 if any(a.hardware_fault for a in result.attempt_list) else 0
 
 
-def _sim_scene(args, seed: int):
+def _sim_scene(args, seed: int, opts):
+    """The scene file given, or one generated on the run's cell with its profile."""
     from gripsense.clearing.scene import generate_scene, load_scene, save_scene
     from gripsense.config.cell import load_cell
     scene = (load_scene(args.scene) if args.scene
-             else generate_scene(6 if args.objects is None else args.objects, seed, cell=load_cell(_cell(args)),
-                                 profile=args.profile or "realistic"))
+             else generate_scene(6 if args.objects is None else args.objects, seed, cell=load_cell(opts.cell),
+                                 profile=opts.profile))
     if args.write_scene:
         save_scene(scene, args.write_scene)
     return scene
