@@ -29,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
+from gripsense.pipeline.perceive import MIN_MASK_PIXELS
+
 IOU_CORRECT = 0.5
-MIN_VISIBLE_PX = 50                 # the segmenter's own smallest object (pipeline.perceive.MIN_MASK_PIXELS)
+MIN_VISIBLE_PX = MIN_MASK_PIXELS    # the segmenter's own smallest object
 OUTCOMES = ("correct", "merged", "split", "missed")
 
 
