@@ -34,3 +34,18 @@ def test_jobs_below_one_is_refused_in_one_line(tmp_path):
     from gripsense.errors import InputError
     with pytest.raises(InputError, match="--jobs 0"):
         run_bench(out=tmp_path, jobs=0, **TINY)
+
+
+def test_resume_after_a_kill_between_a_scenes_attempts_and_its_row_counts_them_once(tmp_path):
+    # the kill: scene 1's attempts were appended, its scenes.csv row never was
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    run_bench(out=whole, say=lambda s: None, **TINY)
+    run_bench(out=killed, say=lambda s: None, **dict(TINY, scenes=1))
+    with open(whole / "attempts.csv", newline="") as fh:
+        orphans = [r for r in csv.DictReader(fh) if r["scene"] == "1"]
+    assert orphans
+    with open(killed / "attempts.csv", "a", newline="") as fh:
+        csv.DictWriter(fh, list(orphans[0])).writerows(orphans)
+    run_bench(out=killed, resume=True, say=lambda s: None, **TINY)
+    for name in ("scenes.csv", "attempts.csv"):
+        assert _rows(killed / name) == _rows(whole / name), name

@@ -16,6 +16,7 @@ Student-t 95 % interval (scipy.stats) — the scenes, not the attempts, are the 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -138,6 +139,7 @@ def run_bench(scenes: int, objects: tuple[int, int], seed: int, conditions: list
     if path.exists() and not resume:
         raise InputError(f"{path} exists: add --resume to go on with it, or give another --out folder")
     done = _read_done(path)
+    _drop_unfinished_attempts(out / "attempts.csv", done)
     params = _Params(seed, lo, hi, firmware, profile, max_attempts, cell)
     tasks = [(i, cond, params) for i in range(scenes) for cond in conditions if (cond, i) not in done]
     _append(path, FIELDS, [])
@@ -171,6 +173,27 @@ def _append(path: Path, fields: list[str], rows: list[dict]) -> None:
         w.writerows(rows)
         fh.flush()
         os.fsync(fh.fileno())
+
+
+def _drop_unfinished_attempts(path: Path, done: dict) -> None:
+    """--resume after a kill: drop the attempts rows of scenes that have no scenes.csv row yet.
+
+    A scene's attempts are appended before its row (`run_bench`), so a kill between the two leaves
+    them without it; the scene is rerun whole and its attempts appended again, which counted them
+    twice in the per-stage means. The table is replaced atomically: a kill here keeps the old one."""
+    if not path.exists():
+        return
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        fields, rows = reader.fieldnames or ATTEMPT_FIELDS, list(reader)
+    keep = [r for r in rows if (r["condition"], int(r["scene"])) in done]
+    if len(keep) == len(rows):
+        return
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fields, extrasaction="ignore")
+    w.writeheader()
+    w.writerows(keep)
+    replace_file(path, buf.getvalue())
 
 
 def _stages_text(stages: dict[str, float]) -> str:
