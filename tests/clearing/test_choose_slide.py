@@ -63,3 +63,46 @@ def test_a_lying_cup_whose_rim_is_past_the_area_edge_is_still_taken_with_the_jaw
     choice = ch.choose(frame, T, cands, [], "both", cell.gripper.jaw(), cell.pick_area)
     assert choice is not None, ch.LAST_SKIPPED
     assert cell.pick_area.contains(list(choice.perception.grasp.position_m[:2]) + [0.0])
+
+
+def _one_scene(objects, cell_path=None):
+    from gripsense.clearing.scene import ClutterObject, ClutterScene
+    from gripsense.clearing.segbench import view_of
+    from gripsense.config.cell import load_cell
+    from gripsense.objects import get_object
+    cell = load_cell(cell_path)
+    scene = ClutterScene(None, tuple(ClutterObject(i, get_object(name), "upright", xyz, (1.0, 0.0, 0.0, 0.0))
+                                     for i, (name, xyz) in enumerate(objects)))
+    frame, T, _, _ = view_of(scene, cell, seed=0)
+    return cell, frame, T
+
+
+def test_an_object_that_failed_its_tries_is_left_and_a_refused_plan_is_not_a_try():
+    from gripsense.clearing import choose as ch
+    cell, frame, T = _one_scene([("wooden_block", (0.27, 0.0, 0.0))])
+    cands = ch.candidates(frame, T, cell)
+    assert len(cands) == 1
+    here = cands[0].middle_xy
+    refused = [(here, "parallel", 0.0, False), (here, "vacuum", 0.0, False)]     # the planner refused: nothing moved
+    assert ch.choose(frame, T, cands, refused, "both", cell.gripper.jaw(), cell.pick_area) is not None
+    tried = [(here, "vacuum", 0.0, True), (here, "parallel", 45.0, True)][:ch.MAX_TRIES_PER_OBJECT]
+    assert ch.choose(frame, T, cands, tried, "both", cell.gripper.jaw(), cell.pick_area) is None
+    assert any("failed 2 times here" in line for line in ch.LAST_SKIPPED), ch.LAST_SKIPPED
+
+
+def test_when_nothing_is_free_a_grasp_whose_finger_goes_through_a_neighbour_is_not_forced():
+    """A block with a block on each of its four sides, 8 mm away (the fingers are 1 cm thick): every
+    turn of the jaws sweeps a neighbour; none is tried rather than one pushed through a neighbour."""
+    from gripsense.clearing import choose as ch
+    from gripsense.clearing.scene import clearing_cell_path
+    step = 0.05 + 0.008                           # the blocks are 5 cm square
+    cell, frame, T = _one_scene([("wooden_block", (0.25 + dx, dy, 0.0))
+                                 for dx, dy in ((0, 0), (step, 0), (-step, 0), (0, step), (0, -step))],
+                                clearing_cell_path())
+    cands = ch.candidates(frame, T, cell)
+    assert len(cands) == 5
+    tried = [(c.middle_xy, "parallel", 0.0, True) for c in cands if np.hypot(*(c.middle_xy - [0.25, 0.0])) > 0.03
+             for _ in range(ch.MAX_TRIES_PER_OBJECT)]     # the four outer blocks failed their tries: the middle is left
+    choice = ch.choose(frame, T, cands, tried, "jaw", cell.gripper.jaw(), cell.pick_area)
+    assert choice is None, choice and choice.skipped
+    assert any(f"more than {ch.FORCED_MAX_POINTS}" in line for line in ch.LAST_SKIPPED), ch.LAST_SKIPPED

@@ -6,7 +6,9 @@ the paper's order (`pipeline.perceive`: the cup where a flat face takes it, else
 jaws only where both fingers, open, descending to the grasp and closing, sweep no point of the
 scene cloud that is not the target's (`jaws_blocked`); the cup only where a face allows it. An
 option that failed before at the same place (within MEMORY_RADIUS_M) is not tried again: the
-next try differs (the other tool, or another object first).
+next try differs (the other tool, or another object first); after MAX_TRIES_PER_OBJECT failed
+tries an object is left. When no object is free, the least obstructed jaw grasp is tried, and only
+where it sweeps at most FORCED_MAX_POINTS of a neighbour.
 """
 
 from __future__ import annotations
@@ -35,6 +37,18 @@ AREA_INSIDE_M = 0.003                     # a grasp slid into the pick area ends
 MAX_SLIDE_M = 0.04                        # assumption: a grasp is slid at most this far along the pads into the pick area
 MIN_BAND_POINTS = 10                      # fewer target points between the pads: no grasp there (noise)
 SLIDE_STEP_M = 0.005                      # slides this close count as equal when turns are ranked
+# An object is tried at most this many times (attempts that moved the arm and failed, at its place):
+# a retry differs from the try before (the other tool or a turn YAW_MEMORY_DEG away), but in the 10-
+# scene benchmark of issue 16 a second try succeeded 2 times in 20 and a third or later 3 in 27
+# (first tries 79 in 117): what failed once is mostly the object itself (a pen under the pads' edge,
+# a prism's faces wedging out), and every further try is a likely failure and a push into neighbours.
+MAX_TRIES_PER_OBJECT = 2
+# When no object has a free jaw grasp, the least obstructed one is tried only where a finger sweeps
+# at most this many neighbour points (2 mm voxels: about 1 cm^2, a finger brushing an edge). Over
+# the run folders of issue 16's trial runs such a forced try succeeded 5 times in 8 at up to 25
+# points, 2 in 7 at 26-100 and 1 in 7 beyond: a finger through a neighbour pushes it (a bottle was
+# flung 1.4 m off the table), and the scene is better left with that object on it.
+FORCED_MAX_POINTS = 25
 NO_CUP = vacuum.VacuumParams(safety_factor=1e3)   # a threshold no face reaches: the jaws' grasp
 
 
@@ -247,10 +261,15 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
            mode: str, jaw, pick_area, exclude: list = ()) -> Choice | None:
     """The next object and grasp (see the module docstring); None when nothing can be tried.
 
-    `failures`: (middle_xy, tool, turn_deg) of every failed attempt so far; `exclude`: middles of
-    objects not to try at all (no room for them in the place area)."""
+    `failures`: (middle_xy, tool, turn_deg, moved) of every failed attempt so far (`moved` False: a
+    grasp the planner refused, which counts for the memory but not as one of the object's
+    MAX_TRIES_PER_OBJECT tries); `exclude`: middles of objects not to try at all (no room for them
+    in the place area)."""
+    def near(c: Candidate) -> list[tuple]:
+        return [f for f in failures if np.hypot(*(np.asarray(f[0]) - c.middle_xy)) < MEMORY_RADIUS_M]
+
     def failed_near(c: Candidate) -> list[tuple[str, float]]:
-        return [(tool, deg) for xy, tool, deg in failures if np.hypot(*(np.asarray(xy) - c.middle_xy)) < MEMORY_RADIUS_M]
+        return [(f[1], f[2]) for f in near(c)]
 
     skipped = []
     least: tuple | None = None            # nothing free anywhere: the least obstructed jaw grasp
@@ -259,6 +278,10 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
         where = f"object at ({cand.middle_xy[0]:.3f}, {cand.middle_xy[1]:.3f})"
         if any(np.hypot(*(np.asarray(xy) - cand.middle_xy)) < MEMORY_RADIUS_M for xy in exclude):
             skipped.append(f"{where}: no room for it in the place area")
+            continue
+        tries_here = sum(1 for f in near(cand) if f[3])
+        if tries_here >= MAX_TRIES_PER_OBJECT:
+            skipped.append(f"{where}: failed {tries_here} times here, left where it lies")
             continue
         rest = [c.cloud for c in cands if c is not cand]
         others = np.vstack(rest) if rest else np.zeros((0, 3))
@@ -291,7 +314,10 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
             skipped.append(f"{where}: a finger would sweep a neighbour at every turn ({best.blocked} points at least)")
             if least is None or best.blocked < least[2].blocked:
                 least = (cand, p, best)
-    if least is not None:
+    if least is not None and least[2].blocked > FORCED_MAX_POINTS:
+        skipped.append(f"nothing is free: the least obstructed jaw grasp sweeps {least[2].blocked} points of a "
+                       f"neighbour (more than {FORCED_MAX_POINTS}), not tried")
+    elif least is not None:
         cand, p, t = least
         skipped.append(f"nothing is free: trying the least obstructed, {t.blocked} points in a finger's sweep")
         return Choice(cand, _with_grasp(p, t.grasp, t.turn_deg, t.width_m), p.tool, t.turn_deg, skipped)
