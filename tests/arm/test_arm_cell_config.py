@@ -41,6 +41,8 @@ def test_partial_file_takes_defaults_and_resolves_calibration_paths(tmp_path):
     ('[camera]\nwidth = "640"\n', r"\[camera\] width: expected an integer"),
     ('[gripper]\ndriver = "serial"\n', r"needs the gripper board's serial port"),
     ('[robot]\n', r"unknown section \[robot\]"),
+    ('[place]\nmore_positions_m = [0.2, -0.2, 0.0]\n', r"\[place\] more_positions_m: expected a list of \[x, y, z\] positions"),
+    ('[place]\nmore_positions_m = [[0.2, -0.9, 0.0]]\n', r"\[place\] more_positions_m: .* is outside the workspace box"),
     ('[arm\n', r"not valid TOML"),
 ])
 def test_bad_values_name_the_key_and_the_fix(tmp_path, text, message):

@@ -218,3 +218,67 @@ def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left()
     tower = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.40))
     ceiling = cell.workspace.z_m[1] - 0.175 - 0.02                     # the flange stays in the workspace
     assert carry_height_m(SimpleNamespace(perception=p), [tower], 0.0, cell) == pytest.approx(ceiling)
+
+
+def test_once_the_first_place_area_is_full_the_next_slot_is_in_the_second():
+    """The clearing cell's second place area (`more_positions_m`, beside the pick area's other edge):
+    packed from its own far corner once the first has no room; both count as a place area."""
+    from gripsense.clearing.place import PlaceArea, outline
+    from gripsense.clearing.scene import clearing_cell_path
+    from gripsense.config.cell import load_cell
+    cell = load_cell(clearing_cell_path())
+    assert cell.place.more_positions_m == ((0.22, -0.22, 0.0),)
+    cube = _grid(-0.03, 0.03, -0.03, 0.03, 0.06)
+    area, slots = PlaceArea(cell), []
+    while (slot := area.find_slot(outline(cube, (0.0, 0.0)))) is not None:
+        area.take(outline(cube, (0.0, 0.0), gap_m=0.0), slot)
+        slots.append(slot)
+    sides = [np.sign(s[1]) for s in slots]
+    first_minus = sides.index(-1.0)
+    assert first_minus >= 4 and all(v > 0 for v in sides[:first_minus]) and all(v < 0 for v in sides[first_minus:])
+    assert slots[first_minus][1] < -0.25, "the second area is packed from its corner far from the pick area"
+    assert area.contains((0.2, -0.25)) and area.contains((0.2, 0.25)) and not area.contains((0.2, 0.0))
+
+
+def test_a_slot_the_arm_cannot_carry_to_is_passed_over():
+    """At carry height the Lite 6 with the jaws reaches about 0.40 m from its base, low down 0.44 m:
+    a slot in the place area's outer band would be refused by the planner after it was chosen."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.loop import slot_reachable
+    from gripsense.clearing.place import PlaceArea, outline
+    from gripsense.clearing.scene import clearing_cell_path
+    from gripsense.config.cell import load_cell
+    from gripsense.world.world import down_rotation
+    from scipy.spatial.transform import Rotation
+    cell = load_cell(clearing_cell_path())
+    grasp = Pose(np.array([0.25, 0.0, 0.03]), Rotation.from_matrix(down_rotation(0.0)))
+    p = SimpleNamespace(grasp=grasp, tool="parallel")
+    assert slot_reachable(p, (0.15, 0.25), 0.20, 0.0, cell)
+    assert not slot_reachable(p, (0.25, 0.33), 0.30, 0.0, cell), "0.41 m out, carried at 0.30 m"
+    cube = _grid(-0.015, 0.015, -0.015, 0.015, 0.03)
+    far = lambda s: float(np.hypot(*s)) < 0.35
+    slot = PlaceArea(cell).find_slot(outline(cube, (0.0, 0.0)), reachable=far)
+    assert slot is not None and np.hypot(*slot) < 0.35
+    assert PlaceArea(cell).find_slot(outline(cube, (0.0, 0.0)), reachable=lambda s: False) is None
+
+
+def test_an_object_pushed_into_a_place_area_unplaced_is_not_cleared(tmp_path):
+    """Cleared counts what a successful attempt placed: the second place area lies beside the pick
+    area's edge, and an object pushed off there is dropped outside, not cleared."""
+    from contextlib import ExitStack
+    from gripsense.clearing.loop import ClearResult, _tally
+    from gripsense.clearing.place import PlaceArea
+    from gripsense.clearing.rig import ClearingRig
+    from gripsense.clearing.scene import ClutterObject, ClutterScene, clearing_cell_path
+    from gripsense.config.cell import load_cell
+    from gripsense.objects import get_object
+    cell = load_cell(clearing_cell_path())
+    scene = ClutterScene(None, (ClutterObject(0, get_object("wooden_block"), "upright", (0.25, 0.0, 0.0), (1, 0, 0, 0)),
+                                ClutterObject(1, get_object("wooden_block"), "upright", (0.22, -0.22, 0.0), (1, 0, 0, 0))))
+    with ExitStack() as stack:
+        rig = ClearingRig(cell, scene, stack, seed=0)
+        rig.read_poses()
+        result = ClearResult(objects=2)
+        _tally(result, rig, PlaceArea(cell), cell)
+    assert [f["where"] for f in result.final] == ["pick", "elsewhere"]
+    assert result.cleared == 0 and result.dropped_outside == 1

@@ -177,13 +177,14 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             return
         k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
         own, fingers = _footprint(choice, cell)
-        slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers)
+        base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
+        carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
+        slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers,
+                                    reachable=lambda s: slot_reachable(choice.perception, s, carry_z, base_z, cell))
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
             continue
-        base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
-        carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
         attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
@@ -225,6 +226,32 @@ def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> fl
     flange_above_tcp = float(cell.tool(p.tool).tcp_pose().position_m[2]) if p.tool != "none" else 0.0
     ceiling = cell.workspace.z_m[1] - abs(flange_above_tcp) - 0.02
     return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
+
+
+def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell) -> bool:
+    """Can the arm carry this grasp over `slot_xy` at `carry_z_m` and set it down there? Inverse
+    kinematics of the transfer and place poses, the grasp's orientation or turned as the planner
+    may turn it (180 deg for the jaws). The Lite 6 reaches 0.44 m from its base low down but
+    0.33-0.40 m at carry height: a slot beyond was refused by the planner after it was chosen, and
+    chosen again at the next try (it was still the first free one)."""
+    from scipy.spatial.transform import Rotation
+
+    from gripsense.arm import kinematics
+    from gripsense.arm.pose import Pose
+    tcp = cell.tool(p.tool).tcp_pose()
+    grasp_z = float(p.grasp.position_m[2])
+    set_down_z = grasp_z - base_z_m + cell.place.release_clearance_m
+    transfer_z = max(carry_z_m, grasp_z + cell.motion.lift_height_m, set_down_z + cell.motion.lift_height_m)   # as plan_pick
+    for turn in (0.0, 180.0):
+        rot = p.grasp.rotation * Rotation.from_euler("z", turn, degrees=True)
+        try:
+            for z in (transfer_z, set_down_z):
+                kinematics.inverse_kinematics(Pose(np.array([slot_xy[0], slot_xy[1], z]), rot), tcp,
+                                              seed_rad=np.radians(cell.arm.initial_joints_deg))
+        except kinematics.UnreachableError:
+            continue
+        return True
+    return False
 
 
 def _footprint(choice: ch.Choice, cell) -> tuple[np.ndarray, np.ndarray | None]:
@@ -316,13 +343,16 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
 
 
 def _tally(result: ClearResult, rig, area: PlaceArea, cell) -> None:
-    """Cleared: in the place area, on the table. Dropped outside: neither there nor in the pick area."""
+    """Cleared: placed by a successful attempt and in a place area. Dropped outside: neither in the
+    pick area nor cleared (pushed into a place area without being placed counts here: the second
+    area beside the pick area's other edge would otherwise count an object pushed off as cleared)."""
     (x0, x1), (y0, y1) = cell.pick_area.x_m, cell.pick_area.y_m
+    placed = {a.object_id for a in result.attempt_list if a.success}
     for k, obj in enumerate(rig.scene.objects):
         xy = rig.object_middle_xy(k)
         if x0 - ch.AREA_SLACK_M <= xy[0] <= x1 + ch.AREA_SLACK_M and y0 - ch.AREA_SLACK_M <= xy[1] <= y1 + ch.AREA_SLACK_M:
             where = "pick"
-        elif area.contains(xy):
+        elif area.contains(xy) and k in placed:
             where = "place"
             result.cleared += 1
         else:

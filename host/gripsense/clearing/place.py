@@ -1,7 +1,8 @@
-"""The place area: objects set down side by side round the cell's place position, packed, never stacked.
+"""The place area: objects set down side by side round the cell's place position(s), packed, never stacked.
 
-The area is a CELL_M occupancy grid, HALF_SIZE_M round the cell's [place] position, less what lies
-outside the workspace or beyond REACH_M from the arm's base. An object is carried without turning,
+The area is a CELL_M occupancy grid, HALF_SIZE_M round the cell's [place] position (and round each
+of its `more_positions_m`, filled after it), less what lies outside the workspace or beyond REACH_M
+from the arm's base. An object is carried without turning,
 so where it will stand is its seen outline (the cloud's x, y) moved by the grasp's move; it is
 dilated by GAP_M. The next slot is the grasp position nearest the area's corner by the arm's base
 and far from the pick area (corner packing) whose outline lies on free cells only; `take` marks it as used once the object is placed.
@@ -22,30 +23,40 @@ FINGER_MARGIN_M = 0.07        # the open fingers' reach beyond an object at the 
 
 
 class PlaceArea:
+    """The place areas of a run: HALF_SIZE_M round the cell's [place] position, then round each of
+    its `more_positions_m` (filled one after another), on one occupancy grid."""
+
     def __init__(self, cell):
-        self.centre = np.asarray(cell.place.position_m, float)[:2]
-        # the grid reaches FINGER_MARGIN_M beyond the area: the open fingers of an object set down
-        # at its edge stand there, and must find nothing there either (`find_slot`'s clear_xy)
+        self.centres = [np.asarray(c, float)[:2] for c in (cell.place.position_m, *cell.place.more_positions_m)]
+        self.centre = self.centres[0]
+        # the grid reaches FINGER_MARGIN_M beyond the areas: the open fingers of an object set down
+        # at an edge stand there, and must find nothing there either (`find_slot`'s clear_xy)
         half = np.asarray(HALF_SIZE_M) + FINGER_MARGIN_M
-        self.origin = self.centre - half
-        n = (int(round(2 * half[0] / CELL_M)) + 1, int(round(2 * half[1] / CELL_M)) + 1)
+        self.origin = np.min(self.centres, axis=0) - half
+        top = np.max(self.centres, axis=0) + half
+        n = tuple(int(round(v)) + 1 for v in (top - self.origin) / CELL_M)
         xs = self.origin[0] + CELL_M * np.arange(n[0])
         ys = self.origin[1] + CELL_M * np.arange(n[1])
         X, Y = np.meshgrid(xs, ys, indexing="ij")
         ws = cell.workspace
         self.pick = cell.pick_area
-        self.usable = ((np.abs(X - self.centre[0]) <= HALF_SIZE_M[0] + 1e-9) & (np.abs(Y - self.centre[1]) <= HALF_SIZE_M[1] + 1e-9)
-                       & (X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
+        inside = np.zeros(X.shape, bool)
+        for c in self.centres:
+            inside |= (np.abs(X - c[0]) <= HALF_SIZE_M[0] + 1e-9) & (np.abs(Y - c[1]) <= HALF_SIZE_M[1] + 1e-9)
+        self.usable = (inside & (X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
                        & (np.hypot(X, Y) <= REACH_M) & ~self._near_pick(X, Y, KEEP_OFF_PICK_M))
         self.used = np.zeros_like(self.usable)
         self.off_pick = ~self._near_pick(X, Y, 0.0)      # the fingers may stand anywhere but over the pick area
         step = np.arange(-HALF_SIZE_M[0], HALF_SIZE_M[0] + 1e-9, SLOT_STEP_M)
-        slots = np.array([(self.centre[0] + a, self.centre[1] + b) for a in step for b in step])
-        # from the corner far from the pick area and near the arm's base: packing from a corner leaves
-        # room for a large object (from the middle it does not), and the carry to each later slot,
-        # nearer the pick area, never passes over an object already placed (a tall bottle is hit)
-        far = np.array([self.origin[0], self.centre[1] + HALF_SIZE_M[1]])
-        self.slots = slots[np.argsort(np.abs(slots - far).sum(axis=1), kind="stable")]
+        pick_y = float(np.mean(self.pick.y_m))
+        self.slots = np.zeros((0, 2))
+        for c in self.centres:
+            slots = np.array([(c[0] + a, c[1] + b) for a in step for b in step])
+            # from the corner far from the pick area and near the arm's base: packing from a corner leaves
+            # room for a large object (from the middle it does not), and the carry to each later slot,
+            # nearer the pick area, never passes over an object already placed (a tall bottle is hit)
+            far = np.array([c[0] - HALF_SIZE_M[0], c[1] + np.copysign(HALF_SIZE_M[1], c[1] - pick_y)])
+            self.slots = np.vstack([self.slots, slots[np.argsort(np.abs(slots - far).sum(axis=1), kind="stable")]])
         self.placed = 0
 
     def _near_pick(self, x, y, margin_m: float):
@@ -53,9 +64,9 @@ class PlaceArea:
         return (x >= x0 - margin_m) & (x <= x1 + margin_m) & (y >= y0 - margin_m) & (y <= y1 + margin_m)
 
     def contains(self, xy) -> bool:
-        """A placed object's middle: inside the place area's square, and not in the pick area's reach."""
+        """A placed object's middle: inside a place area's rectangle, and not in the pick area's reach."""
         x, y = np.asarray(xy, float)[:2]
-        return bool(np.all(np.abs(np.array([x, y]) - self.centre) <= np.asarray(HALF_SIZE_M) + GAP_M)
+        return bool(any(np.all(np.abs(np.array([x, y]) - c) <= np.asarray(HALF_SIZE_M) + GAP_M) for c in self.centres)
                     and not self._near_pick(x, y, KEEP_OFF_PICK_M))
 
     def _ij(self, xy: np.ndarray) -> np.ndarray:
@@ -69,13 +80,14 @@ class PlaceArea:
         return ij[:, 0], ij[:, 1]
 
     def find_slot(self, outline_xy: np.ndarray, seen: np.ndarray | None = None,
-                  clear_xy: np.ndarray | None = None) -> np.ndarray | None:
+                  clear_xy: np.ndarray | None = None, reachable=None) -> np.ndarray | None:
         """The first free grasp position (bottom-left) for an object of `outline_xy` (its outline
         relative to the grasp, dilated: `outline`); None when it fits nowhere. `seen`: base-frame
         points of whatever the camera sees standing on the table now (`seen_above_table`): their
         cells are not free either, placed by the run or not (an object pushed out of the pick area).
         `clear_xy` (relative to the grasp, `fingers_outline`): cells that must hold nothing, but may
-        lie beyond the area's edge (not over the pick area)."""
+        lie beyond the area's edge (not over the pick area). `reachable(slot)`: False where the arm
+        cannot carry this object there (the slot is passed over, not refused later by the planner)."""
         used = self.used | self._standing(seen)
         for s in self.slots:
             cells = self._cells(outline_xy, s)
@@ -85,6 +97,8 @@ class PlaceArea:
                 around = self._cells(clear_xy, s)
                 if around is None or used[around].any() or not self.off_pick[around].all():
                     continue
+            if reachable is not None and not reachable(s):
+                continue
             return s
         return None
 

@@ -84,6 +84,7 @@ class WorkspaceConfig(Box):
 class PlaceConfig:
     position_m: tuple[float, float, float]
     release_clearance_m: float
+    more_positions_m: tuple[tuple[float, float, float], ...] = ()   # `clear` only: more place areas' centres
 
 
 @dataclass(frozen=True)
@@ -229,6 +230,16 @@ class _Section:
         return lo, hi
 
 
+def _positions(s: _Section, key: str) -> tuple[tuple[float, float, float], ...]:
+    """A list of [x, y, z] positions (metres, base frame); [] for none."""
+    v = s.raw(key)
+    if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in p) for p in v):
+        raise ConfigError(f"{s.where(key)}: expected a list of [x, y, z] positions in metres, e.g. "
+                          f"[[0.22, -0.22, 0.0]], or [] for none; got {v!r}")
+    return tuple(tuple(float(x) for x in p) for p in v)
+
+
 def _defaults() -> dict:
     text = resources.files("gripsense").joinpath("data/cell.example.toml").read_text()
     return tomllib.loads(text)
@@ -334,9 +345,12 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
             raise ConfigError(f"{s.where(key)}: {[lo, hi]} reaches outside the workspace {[wlo, whi]}; shrink it or widen [workspace] {key}")
 
     s = sec("place")
-    place = PlaceConfig(position_m=s.vector("position_m", 3), release_clearance_m=s.number("release_clearance_m", 0.0, 0.1))
-    if not Box(workspace.x_m, workspace.y_m).contains(place.position_m[:2] + (0.0,)):
-        raise ConfigError(f"{s.where('position_m')}: {list(place.position_m)} is outside the workspace box")
+    place = PlaceConfig(position_m=s.vector("position_m", 3), release_clearance_m=s.number("release_clearance_m", 0.0, 0.1),
+                        more_positions_m=_positions(s, "more_positions_m"))
+    for key, positions in (("position_m", [place.position_m]), ("more_positions_m", place.more_positions_m)):
+        for position in positions:
+            if not Box(workspace.x_m, workspace.y_m).contains(position[:2] + (0.0,)):
+                raise ConfigError(f"{s.where(key)}: {list(position)} is outside the workspace box")
 
     s = sec("motion")
     motion = MotionConfig(
