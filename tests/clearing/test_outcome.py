@@ -282,3 +282,38 @@ def test_an_object_pushed_into_a_place_area_unplaced_is_not_cleared(tmp_path):
         _tally(result, rig, PlaceArea(cell), cell)
     assert [f["where"] for f in result.final] == ["pick", "elsewhere"]
     assert result.cleared == 0 and result.dropped_outside == 1
+
+
+def test_a_slot_whose_carry_the_planner_refuses_is_passed_over_and_not_held_against_the_grasp():
+    """Bench scene 8's box, taken by the cup on a face tilted 27 deg: every slot of the second place
+    area but one puts a singularity or the reach on its carry (the wrist would flip), while the first
+    area's plan. A refused slot is passed over for the next; with none plannable the object has no room (not
+    a failed attempt of the object or the tool, which the loop would remember against the cup)."""
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.loop import SLOT_PLANS, _plannable_slot
+    from gripsense.clearing.place import CELL_M, PlaceArea, outline
+    from gripsense.clearing.rig import attempt_cell
+    from gripsense.clearing.scene import clearing_cell_path
+    from gripsense.config.cell import load_cell
+    from gripsense.motion.planner import plan_pick
+    from scipy.spatial.transform import Rotation
+    cell = load_cell(clearing_cell_path())
+    grasp = Pose(np.array([0.293, 0.082, 0.06]), Rotation.from_euler("xyz", [-153.63, -0.25, -134.88], degrees=True))
+    top = _grid(0.263, 0.323, 0.037, 0.127, 0.06)
+    choice = SimpleNamespace(perception=SimpleNamespace(grasp=grasp, tool="vacuum", cloud=top))
+    own = outline(top, grasp.position_m)
+    area, lines = PlaceArea(cell), []
+    slot = _plannable_slot(area, choice, own, None, None, 0.0, 0.2, cell, lines.append)
+    assert slot is not None and slot[1] > 0
+    plan_pick(grasp, "vacuum", attempt_cell(cell, (*slot, 0.0), 0.2), place_position_m=(*slot, 0.0), object_top_z_m=0.06)
+    ys = area.origin[1] + CELL_M * np.arange(area.usable.shape[1])
+    area.used[:, ys > 0] = True                     # the first area full: only the second is left
+    lines.clear()
+    second = _plannable_slot(area, choice, own, None, None, 0.0, 0.2, cell, lines.append)
+    assert second is not None and second[1] < 0
+    plan_pick(grasp, "vacuum", attempt_cell(cell, (*second, 0.0), 0.2), place_position_m=(*second, 0.0), object_top_z_m=0.06)
+    assert 1 <= len(lines) < SLOT_PLANS and all("passed over: pick plan" in line for line in lines), lines
+    area.used[:, ys < -0.26] = True                 # the one the planner took is gone too: refusals only
+    lines.clear()
+    assert _plannable_slot(area, choice, own, None, None, 0.0, 0.2, cell, lines.append) is None
+    assert len(lines) == SLOT_PLANS, lines

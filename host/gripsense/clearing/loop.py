@@ -179,11 +179,10 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         own, fingers = _footprint(choice, cell)
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
         carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
-        slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers,
-                                    reachable=lambda s: slot_reachable(choice.perception, s, carry_z, base_z, cell))
+        slot = _plannable_slot(state.area, choice, own, fingers, seen_above_table(frame, T), base_z, carry_z, cell, say)
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
-            say(f"passed over: {rig.scene.objects[k].name}: no room for it in the place area")
+            say(f"passed over: {rig.scene.objects[k].name}: no room for it in a place area the arm can carry it to")
             continue
         attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z)
         if not attempt.success:
@@ -226,6 +225,44 @@ def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> fl
     flange_above_tcp = float(cell.tool(p.tool).tcp_pose().position_m[2]) if p.tool != "none" else 0.0
     ceiling = cell.workspace.z_m[1] - abs(flange_above_tcp) - 0.02
     return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
+
+
+SLOT_PLANS = 4               # slots whose carry the planner refuses before an object has "no room"
+PLACE_STEPS = ("transfer", "place", "retreat", "initial")   # plan steps a slot decides (the rest: the grasp)
+REFUSED_NEAR_M = 0.03        # slots this near one the planner refused are passed over too (the same line's trouble)
+
+
+def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base_z: float, carry_z: float, cell, say):
+    """The first free slot the arm reaches (`slot_reachable`) and the planner plans the carry to;
+    None when there is none within SLOT_PLANS refusals. A refusal at a place step (a singularity on
+    the line to a slot the inverse kinematics reaches at both ends: bench scene 8's box by the cup)
+    is the slot's fault, not the grasp's: it is not remembered as a failure of the object or tool,
+    the next slot is tried. A refusal at a grasp step is left to the attempt (remembered there)."""
+    from gripsense.clearing.rig import attempt_cell
+    from gripsense.motion.planner import PlanError, plan_pick
+    p = choice.perception
+    refused: list[np.ndarray] = []
+    top = float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None    # as pipeline.pick._execute
+
+    def free(s) -> bool:
+        return (all(np.hypot(*(s - r)) > REFUSED_NEAR_M for r in refused)
+                and slot_reachable(p, s, carry_z, base_z, cell))
+
+    for _ in range(SLOT_PLANS):
+        slot = area.find_slot(own, seen=seen, clear_xy=fingers, reachable=free)
+        if slot is None:
+            return None
+        try:
+            plan_pick(p.grasp, p.tool, attempt_cell(cell, (*slot, 0.0), carry_z), place_position_m=(*slot, 0.0),
+                      object_top_z_m=top, object_base_z_m=base_z)
+        except PlanError as exc:
+            if exc.pose not in PLACE_STEPS:
+                return slot
+            say(f"slot ({slot[0]:.3f}, {slot[1]:.3f}) passed over: {exc}")
+            refused.append(np.asarray(slot))
+            continue
+        return slot
+    return None
 
 
 def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell) -> bool:
