@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
+from gripsense.emulator import actuator
 from gripsense.errors import InputError
 
 FILE_FORMAT = "gripsense-servo-calibration"
@@ -33,12 +34,15 @@ PULSE_RANGE_US = (500.0, 2500.0)
 
 @dataclass(frozen=True)
 class ServoModel:
+    """Pulse -> angle -> gap. The defaults are the nominal linkage, the emulator's and the world's
+    (`emulator.actuator`, its one source): `ServoModel()` is the gripper with no calibration file."""
+
     zero_pulse_us: float = NOMINAL_ZERO_PULSE_US
     deg_per_us: float = NOMINAL_DEG_PER_US
     gap_kind: str = "crank"            # "crank" or "linear"
-    open_gap_m: float = 0.100
-    crank_m: float = 0.0277            # crank: crank radius; linear: unused
-    crank_mid_deg: float = 60.0        # crank: linkage phase; linear: unused
+    open_gap_m: float = actuator.OPEN_GAP_M
+    crank_m: float = actuator.CRANK_M  # crank: crank radius; linear: unused
+    crank_mid_deg: float = round(math.degrees(actuator.CRANK_MID_RAD), 9)   # crank: linkage phase; linear: unused
     m_per_deg: float = 0.0             # linear: gap change per degree
 
     def angle_deg(self, pulse_us) -> np.ndarray:
@@ -121,7 +125,9 @@ class ServoCalibration:
     def firmware_angles(self, open_gap_m: float | None = None, min_gap_m: float = 0.002) -> dict:
         """open_angle_cdeg for `open_gap_m` (default: the widest calibrated gap) and max_servo_angle_cdeg
         where the gap would reach `min_gap_m` (pads never driven into each other)."""
-        widest = max(s.gap_m for s in self.samples) if self.samples else float(self.model.gap_at_angle_m(0.0))
+        full = float(self.model.gap_at_angle_m(0.0))
+        # a widest measurement the fit passes a rounding error under is still the full opening
+        widest = min(max(s.gap_m for s in self.samples), full) if self.samples else full
         open_angle = self.model.angle_for_gap_deg(open_gap_m if open_gap_m is not None else widest)
         lo = float(self.model.gap_at_angle_m(self.model._monotonic_limit_deg(180.0)))
         max_angle = (self.model.angle_for_gap_deg(min_gap_m) if min_gap_m >= lo
