@@ -7,6 +7,7 @@ releases, and records what the board reports. Times are firmware seconds since t
 
 from __future__ import annotations
 
+import math
 import threading
 
 from gripsense.errors import HardwareError
@@ -58,6 +59,43 @@ FAULT_WHY = {
     g.FaultCode.ADC_OVERRUN: "a sample period overran: the firmware missed its 1 kHz rate",
     g.FaultCode.PRESSURE_SENSOR: "the pressure sensor reads {value} mV, outside 400-4600 mV: check its wiring",
 }
+
+
+# The jaws' opening for one target (issue 16): its width at the grasp (`clearing.choose.jaw_width_m`,
+# about the grasp's centre, so an off-centre target is already in it) plus the cell's
+# jaw_clearance_m (5 mm) on each side, the clearance the planner fits a grasp with
+# (width + 2 x clearance <= opening). On the realistic profile what eats it on one side: the
+# grasp off the target's centre by the hand-eye (1-3 mm) and the arm's and TCP's errors (~1 mm);
+# the servo's zero offset (+-2 deg) and half its backlash (0.5 deg) at 0.8-0.9 mm of gap per
+# degree near the narrow angles, about 1 mm of a jaw; the cloud's noise at the target's flanks
+# (~1 mm). The pads' silicone does not narrow the gap on the way down (the gap is pad face to
+# pad face, uncompressed), and the approach descends straight (the width covers the tips up to
+# the palm, a leaning target included). Never past the full opening.
+def jaw_opening_m(width_m: float, jaw) -> float:
+    """The pad-to-pad gap the jaws come down with on a target `width_m` wide (`jaw`: grasp.fit.JawGeometry)."""
+    return min(max(width_m, 0.0) + 2.0 * jaw.clearance_m, jaw.opening_m)
+
+
+def servo_model(cell, simulated: bool):
+    """The servo angle-to-gap map for the jaws' opening: the cell's servo calibration; with none, in
+    the simulation, the nominal linkage the world is built on (`ServoModel()`). None on the bench
+    without a calibration file: a unit's zero and linkage differ from the nominal one by more
+    than the clearance, so the bench keeps the board's own open angle (the full opening)."""
+    from gripsense.calibration.servo import ServoModel, load_servo_calibration
+    if cell.calibration.servo is not None:
+        return load_servo_calibration(cell.calibration.servo)
+    return ServoModel() if simulated else None
+
+
+def open_angle_cdeg(model, gap_m: float, max_angle_cdeg: int) -> int:
+    """open_angle_cdeg for a pad-to-pad gap: never past the model's full opening (0 deg), rounded to
+    the open side (the gap never below the one asked), below the board's closing cap (a config
+    conflict otherwise); where the cap stops short of the gap, just below the cap (wider)."""
+    cap = (max_angle_cdeg - 1) / 100.0
+    gap = min(gap_m, float(model.gap_at_angle_m(0.0)))
+    if gap <= float(model.gap_at_angle_m(cap)):
+        return max_angle_cdeg - 1
+    return max(0, int(math.floor(model.angle_for_gap_deg(gap, cap) * 100.0)))
 
 
 class BoardEventError(HardwareError):
@@ -239,9 +277,21 @@ class GripperSession:
     def release(self, timeout_s: float = 3.0) -> None:
         self.check_board()                # never open a gripper whose board reset or faulted: it may hold the object
         self.link.grip_open()
+        self.wait_open(timeout_s)
+
+    def wait_open(self, timeout_s: float = 3.0) -> None:
+        """Until the board reports the jaws open (at its open angle), at most `timeout_s`."""
         t_end = self.clock.now() + timeout_s
         while self.clock.now() < t_end and self.state() != "open":
             self.clock.wait(0.02)
+
+    def preopen(self, angle_cdeg: int) -> None:
+        """Set the board's open angle (every release moves there until it is set again; set in RAM,
+        not saved) and open to it without waiting: the jaws get there while the arm moves, and the
+        close waits for them (`wait_open`)."""
+        self.check_board()
+        self.link.config_set("open_angle_cdeg", angle_cdeg)
+        self.link.grip_open()
 
     def lost_while_carrying(self, contact_threshold_n: float, until_sample: int | None = None) -> bool:
         """Between the lift and the release, did the object leave the jaws (`left_the_jaws`)?

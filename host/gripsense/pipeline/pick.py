@@ -275,11 +275,14 @@ def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
     return T_new, rig.camera(T_new).capture()
 
 
-def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0):
+def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0,
+             jaw_gap_m: float | None = None):
     """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found).
 
     `object_base_z_m`: the height of what the object rests on (0: the table); it is set down at
-    the grasp's height above that, so one lifted off a pile meets the table at the place."""
+    the grasp's height above that, so one lifted off a pile meets the table at the place.
+    `jaw_gap_m` (clearing: `gripper.jaw_opening_m`): the jaws come down open to this gap and
+    release to it (`_preopen`); None (`pick`): the board's own open angle."""
     from gripsense.motion.execute import execute_plan
     from gripsense.motion.planner import plan_pick
     from gripsense.pipeline.gripper import GripperSession
@@ -314,6 +317,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     miss = rig.prepare_grasp(p.tool, p.grasp)
     if miss:
         progress(f"simulation: the planned grasp will miss ({miss})")
+    preopened = p.tool == "parallel" and jaw_gap_m is not None and _preopen(rig, cell, session, jaw_gap_m, result)
     holding = {"on": False}
     marks = {"seal": 0, "place": None, "descent": None}
 
@@ -323,6 +327,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
 
     def grasp() -> bool:
         session.phase = "while closing the gripper"
+        if preopened:
+            session.wait_open()           # the jaws narrowed while the arm moved: there by now
         ok = session.close_until_contact()
         result.regrips = session.regrips
         hold(ok)
@@ -390,6 +396,21 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         result.failure_reason = "; ".join(reasons)
     progress("placed" if result.success else f"failed: {result.failure_reason}")
     return plan
+
+
+def _preopen(rig, cell, session, gap_m: float, result: PickResult) -> bool:
+    """Set the board's open angle to `gap_m` (`gripper.open_angle_cdeg` on `gripper.servo_model`) and
+    open to it; the report's grasp_pose gets `open_angle_cdeg` and `jaw_opening_m` (the gap that
+    angle gives). False, nothing set, on the bench without a servo calibration."""
+    from gripsense.pipeline.gripper import open_angle_cdeg, servo_model
+    model = servo_model(cell, rig.simulated)
+    if model is None:
+        return False
+    angle = open_angle_cdeg(model, gap_m, rig.link.config_get("max_servo_angle_cdeg"))
+    session.preopen(angle)
+    result.grasp_pose["open_angle_cdeg"] = angle
+    result.grasp_pose["jaw_opening_m"] = round(float(model.gap_at_angle_m(angle / 100.0)), 5)
+    return True
 
 
 def _failure(outcome: str, result: PickResult, tool: str, truth: dict, carried: list[dict]) -> list[str]:
