@@ -17,6 +17,7 @@ import numpy as np
 
 from gripsense import vacuum
 from gripsense.grasp.dataset import MIN_POINTS
+from gripsense.pipeline.gripper import jaw_opening_m
 from gripsense.pipeline.perceive import CLOUD_VOXEL_M, MIN_MASK_PIXELS, Perception, perceive
 from gripsense.perception.cloud_filter import clean_object_cloud
 from gripsense.perception.pointcloud import object_cloud, voxel_downsample
@@ -109,16 +110,17 @@ def candidates(frame, T_base_camera, cell) -> list[Candidate]:
     return out
 
 
-def jaws_blocked(grasp, closing_width_m: float, others: np.ndarray, jaw) -> int:
+def jaws_blocked(grasp, closing_width_m: float, others: np.ndarray, jaw, opening_m: float | None = None) -> int:
     """How many points of `others` (base frame) lie in the fingers' sweep at `grasp` (TCP: z the
     approach, y the closing direction, x the pads' width): from the palm to the tips, across the
-    pads' width, from the closed pad face out to the open finger's back."""
+    pads' width, from the closed pad face out to the open finger's back, the jaws open to
+    `opening_m` (None: the full opening)."""
     if len(others) == 0:
         return 0
     local = grasp.inverse().apply(others)
     x, y, z = np.abs(local[:, 0]), np.abs(local[:, 1]), local[:, 2]
     inner = max(closing_width_m / 2 - jaw.clearance_m, 0.0)
-    outer = jaw.opening_m / 2 + FINGER_THICKNESS_M
+    outer = (jaw.opening_m if opening_m is None else opening_m) / 2 + FINGER_THICKNESS_M
     tip = jaw.pad_height_m / 2 + jaw.tip_below_pad_m
     inside = (x <= jaw.pad_width_m / 2 + jaw.clearance_m) & (y >= inner) & (y <= outer) & (z >= -jaw.palm_above_tcp_m) & (z <= tip)
     return int(inside.sum())
@@ -211,9 +213,10 @@ def slid_inside(grasp, cloud: np.ndarray, pick_area, jaw):
 
 
 def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_yaws: list[float],
-              pick_area=None) -> list[JawTry]:
+              pick_area=None, narrow: bool = False) -> list[JawTry]:
     """The jaw grasp at each turn of YAW_STEPS_DEG (nearest the network's first) that the target fits
-    and that did not fail here before, with how many neighbour points its fingers would sweep. With
+    and that did not fail here before, with how many neighbour points its fingers would sweep
+    (open to the width and the clearance, `narrow`; else to the full opening). With
     `pick_area`, a turn whose grasp is outside it is slid inside (`slid_inside`) or dropped."""
     out = []
     for deg in YAW_STEPS_DEG:
@@ -227,7 +230,9 @@ def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_ya
             g, slide = inside
         width = jaw_width_m(g, cand.cloud, jaw)
         if width + 2 * jaw.clearance_m <= jaw.opening_m:
-            out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw), slide))
+            # the fingers sweep what the jaws really open to (`_execute`'s jaw_gap_m), not the full opening
+            opening = jaw_opening_m(width, jaw) if narrow else None
+            out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw, opening), slide))
     return out
 
 
@@ -244,11 +249,12 @@ def _in_area(position_m, pick_area) -> bool:
 
 
 def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
-           mode: str, jaw, pick_area, exclude: list = ()) -> Choice | None:
+           mode: str, jaw, pick_area, exclude: list = (), narrow: bool = False) -> Choice | None:
     """The next object and grasp (see the module docstring); None when nothing can be tried.
 
     `failures`: (middle_xy, tool, turn_deg) of every failed attempt so far; `exclude`: middles of
-    objects not to try at all (no room for them in the place area)."""
+    objects not to try at all (no room for them in the place area); `narrow`: the jaws open only
+    to the target's width and the clearance (`loop.jaw_gap_m`), else fully."""
     def failed_near(c: Candidate) -> list[tuple[str, float]]:
         return [(tool, deg) for xy, tool, deg in failures if np.hypot(*(np.asarray(xy) - c.middle_xy)) < MEMORY_RADIUS_M]
 
@@ -274,7 +280,7 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
                     skipped.append(f"{where}: the cup failed there before")
                     continue
                 return Choice(cand, p, p.tool, 0.0, skipped)
-            tries = jaw_tries(p, cand, others, jaw, [d for t, d in tried if t == "parallel"], pick_area)
+            tries = jaw_tries(p, cand, others, jaw, [d for t, d in tried if t == "parallel"], pick_area, narrow)
             # of the free turns the least slid into the pick area, then the narrowest (the jaws across
             # a box's faces, not its corners), then the nearest
             free = sorted((t for t in tries if t.blocked < BLOCKING_POINTS),

@@ -23,6 +23,7 @@ from gripsense.clearing.rig import ClearingRig
 from gripsense.clearing.scene import ClutterScene
 from gripsense.clearing.timing import TimedProgress, stage_times
 from gripsense.errors import GripsenseError, HardwareError, InputError
+from gripsense.pipeline.gripper import jaw_opening_m, servo_model
 from gripsense.pipeline.pick import PickOptions, _execute, _go_initial
 from gripsense.pipeline.result import PickResult
 from gripsense.pipeline.stages import Progress
@@ -154,6 +155,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
     """Capture, choose, pick, until the pick area is empty, nothing can be tried, or K attempts are spent."""
     popts = PickOptions(sim=rig.simulated, seed=opts.seed, firmware=opts.firmware, compensation=opts.compensation,
                         quiet=True, profile=opts.profile)
+    narrow = servo_model(cell, rig.simulated) is not None     # a bad calibration file stops the run before anything moves
     while True:
         # captured after the last attempt too: the bench counts what is left from it, and `after` shows it
         frame, T, owner = _capture(rig, popts, say)
@@ -169,14 +171,15 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             result.stopped_because = ("only crushed objects are left" if state.crushed else "the pick area is empty")
             return
         choice = ch.choose(frame, T, cands, state.failures, opts.mode, cell.gripper.jaw(), cell.pick_area,
-                           state.no_room)
+                           state.no_room, narrow)
         for line in (choice.skipped if choice is not None else ch.LAST_SKIPPED):
             say(f"passed over: {line}")
         if choice is None:
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
         k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
-        own, fingers = _footprint(choice, cell)
+        gap = jaw_gap_m(choice, cell) if narrow else None
+        own, fingers = _footprint(choice, cell, gap)
         slot = state.area.find_slot(own, seen=seen_above_table(frame, T), clear_xy=fingers)
         if slot is None:
             state.no_room.append(choice.candidate.middle_xy)
@@ -184,7 +187,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             continue
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
         carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
-        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z)
+        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z, gap)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg))
@@ -227,11 +230,20 @@ def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> fl
     return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
 
 
-def _footprint(choice: ch.Choice, cell) -> tuple[np.ndarray, np.ndarray | None]:
-    """What the set-down needs free at the slot, relative to the grasp: the object's outline
-    (dilated), and for the jaws the open fingers, which come down beside it and open there."""
+def jaw_gap_m(choice: ch.Choice, cell) -> float | None:
+    """The gap the jaws open to for the chosen grasp (`gripper.jaw_opening_m` at its width); None for the cup."""
     p = choice.perception
-    fingers = fingers_outline(p.grasp, cell.gripper.jaw()) if p.tool == "parallel" else None
+    if p.tool != "parallel":
+        return None
+    return jaw_opening_m(p.grasp_info["closing_width_m"], cell.gripper.jaw())
+
+
+def _footprint(choice: ch.Choice, cell, gap_m: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """What the set-down needs free at the slot, relative to the grasp: the object's outline
+    (dilated), and for the jaws the open fingers (open to `gap_m`, None: fully), which come down
+    beside it and open there."""
+    p = choice.perception
+    fingers = fingers_outline(p.grasp, cell.gripper.jaw(), gap_m) if p.tool == "parallel" else None
     return outline(p.cloud, p.grasp.position_m), fingers
 
 
@@ -277,9 +289,10 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
 
 
 def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
-             base_z_m: float = 0.0, carry_z_m: float | None = None) -> Attempt:
+             base_z_m: float = 0.0, carry_z_m: float | None = None, gap_m: float | None = None) -> Attempt:
     """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
-    above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there."""
+    above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there; the
+    jaws open to `gap_m` (None: the board's own open angle)."""
     p = choice.perception
     rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m)
     obj = rig.scene.objects[k]
@@ -290,7 +303,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     try:
         result.grasp_pose["support_height_m"] = round(base_z_m, 4)
         result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
-        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m)
+        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m, jaw_gap_m=gap_m)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)

@@ -198,13 +198,14 @@ def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float
     return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0
 
 
-def fingers_outline(grasp, jaw) -> np.ndarray:
+def fingers_outline(grasp, jaw, opening_m: float | None = None) -> np.ndarray:
     """Where the open fingers stand at the release, relative to the grasp (x, y) on a CELL_M raster:
-    across the pads' width (with the jaws' clearance), out to the open fingers' backs. They come
-    down beside the object and open there, so a neighbour placed within it is knocked away."""
+    across the pads' width (with the jaws' clearance), out to the open fingers' backs, the jaws
+    open to `opening_m` (None: the full opening). They come down beside the object and open there,
+    so a neighbour placed within it is knocked away."""
     from gripsense.clearing.choose import FINGER_THICKNESS_M
     half_x = jaw.pad_width_m / 2 + jaw.clearance_m
-    half_y = jaw.opening_m / 2 + FINGER_THICKNESS_M
+    half_y = (jaw.opening_m if opening_m is None else opening_m) / 2 + FINGER_THICKNESS_M
     u = np.arange(-half_x, half_x + 1e-9, CELL_M / 2)
     v = np.arange(-half_y, half_y + 1e-9, CELL_M / 2)
     U, V = np.meshgrid(u, v, indexing="ij")
