@@ -10,30 +10,43 @@ from clutter_testlib import resting
 from gripsense.clearing.loop import ClearOptions, run_clear
 from gripsense.clearing.scene import ClutterScene, clearing_cell_path
 from gripsense.config.cell import load_cell
+from gripsense.pipeline.world_rig import WorldRig
 
 
 @pytest.fixture(scope="module")
 def block_run(tmp_path_factory):
-    """One upright wooden block (5 cm square), the jaws only, one attempt."""
+    """One upright wooden block (5 cm square), the jaws only, one attempt; the world's jaw gap as each step starts."""
     run = tmp_path_factory.mktemp("run")
     scene = ClutterScene(None, (resting(0, "wooden_block", 0.25, 0.0),))
-    result = run_clear(scene, ClearOptions(seed=1, mode="jaw", max_attempts=1, quiet=True, cell=clearing_cell_path(),
-                                           run_dir=str(run)))
+    gaps, before_step = {}, WorldRig.before_step
+
+    def record(rig, step, holding):
+        gaps.setdefault(step.name, rig.world.jaw_gap_m())
+        return before_step(rig, step, holding)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(WorldRig, "before_step", record)
+        result = run_clear(scene, ClearOptions(seed=1, mode="jaw", max_attempts=1, quiet=True,
+                                               cell=clearing_cell_path(), run_dir=str(run)))
     forces = np.loadtxt(run / "attempt-01" / "forces.csv", delimiter=",", skiprows=1, usecols=range(9))
-    return result, json.loads((run / "attempt-01" / "report.json").read_text()), forces
+    return result, json.loads((run / "attempt-01" / "report.json").read_text()), forces, gaps
 
 
 def test_the_jaws_open_to_the_width_and_the_clearance(block_run):
-    _, report, _ = block_run
+    _, report, _, gaps = block_run
     pose, jaw = report["grasp_pose"], load_cell(clearing_cell_path()).gripper.jaw()
     assert pose["closing_width_m"] == pytest.approx(0.05, abs=0.006)
     assert pose["closing_width_m"] + 2 * jaw.clearance_m <= pose["jaw_opening_m"] \
         <= pose["closing_width_m"] + 2 * jaw.clearance_m + 0.0005
     assert 0 < pose["open_angle_cdeg"]
+    # fully open on the way to the waypoint (a tall top may come between the fingers from the side
+    # there), narrowed during the pre-grasp move: at the gap (within the servo's errors) coming down
+    assert gaps["waypoint"] == pytest.approx(jaw.opening_m, abs=0.002)
+    assert gaps["grasp"] == pytest.approx(pose["jaw_opening_m"], abs=0.0015)
 
 
 def test_the_block_is_let_go_at_its_slot_at_the_narrow_opening(block_run):
-    result, report, forces = block_run
+    result, report, forces, _ = block_run
     assert result.successes == 1, report.get("failure_reason")
     assert result.final[0]["where"] == "place"
     # let go, not dragged: the world's verdict at rest after the retreat, the block upright on the table at its slot

@@ -23,6 +23,7 @@ from gripsense.pipeline.stages import Progress, timed
 
 ARM_STATES = ("initial", "waypoint", "grasp", "lift", "place")   # the paper's five states
 INITIAL_TOLERANCE_RAD = np.radians(0.5)   # closer than this on every joint is "at the initial pose"
+PREOPEN_STEPS = ("pre-grasp", "grasp")    # the jaws narrow to jaw_gap_m as the first of these starts
 
 
 class StoppedByUser(InputError):
@@ -317,7 +318,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     miss = rig.prepare_grasp(p.tool, p.grasp)
     if miss:
         progress(f"simulation: the planned grasp will miss ({miss})")
-    preopened = p.tool == "parallel" and jaw_gap_m is not None and _preopen(rig, cell, session, jaw_gap_m, result)
+    # the angle now (a bad calibration file fails before anything moves), sent as the arm leaves the waypoint
+    preopen = _preopen_angle(rig, cell, jaw_gap_m, result) if p.tool == "parallel" and jaw_gap_m is not None else None
     holding = {"on": False}
     marks = {"seal": 0, "place": None, "descent": None}
 
@@ -327,8 +329,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
 
     def grasp() -> bool:
         session.phase = "while closing the gripper"
-        if preopened:
-            session.wait_open()           # the jaws narrowed while the arm moved: there by now
+        if preopen is not None:
+            session.wait_open()           # the jaws narrowed while the arm came down: there by now
         ok = session.close_until_contact()
         result.regrips = session.regrips
         hold(ok)
@@ -343,6 +345,13 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
 
     def before(step) -> None:
         session.check_board()             # no further motion once the board reset or faulted
+        if preopen is not None and step.name in PREOPEN_STEPS and "sent" not in marks:
+            # not before the waypoint: the move there can bring a tall object's top (unseen above the
+            # camera's near range) between the fingers from the side, and narrowing fingers met it
+            # there (bench scene 1's bottle on a box, knocked over); the jaws take ~0.2 s, the pre-grasp
+            # move 0.6 s, so they are narrow before the descent
+            session.preopen(preopen)
+            marks["sent"] = True
         if step.name in ARM_STATES:
             _confirm(opts, step.name, step.pose)
         if step.name == "lift" and p.tool == "parallel" and holding["on"]:
@@ -398,19 +407,18 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     return plan
 
 
-def _preopen(rig, cell, session, gap_m: float, result: PickResult) -> bool:
-    """Set the board's open angle to `gap_m` (`gripper.open_angle_cdeg` on `gripper.servo_model`) and
-    open to it; the report's grasp_pose gets `open_angle_cdeg` and `jaw_opening_m` (the gap that
-    angle gives). False, nothing set, on the bench without a servo calibration."""
+def _preopen_angle(rig, cell, gap_m: float, result: PickResult) -> int | None:
+    """The board's open angle for `gap_m` (`gripper.open_angle_cdeg` on `gripper.servo_model`); the
+    report's grasp_pose gets `open_angle_cdeg` and `jaw_opening_m` (the gap that angle gives).
+    None on the bench without a servo calibration (nothing is narrowed)."""
     from gripsense.pipeline.gripper import open_angle_cdeg, servo_model
     model = servo_model(cell, rig.simulated)
     if model is None:
-        return False
+        return None
     angle = open_angle_cdeg(model, gap_m, rig.link.config_get("max_servo_angle_cdeg"))
-    session.preopen(angle)
     result.grasp_pose["open_angle_cdeg"] = angle
     result.grasp_pose["jaw_opening_m"] = round(float(model.gap_at_angle_m(angle / 100.0)), 5)
-    return True
+    return angle
 
 
 def _failure(outcome: str, result: PickResult, tool: str, truth: dict, carried: list[dict]) -> list[str]:
