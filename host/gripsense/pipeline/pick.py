@@ -283,7 +283,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     `object_base_z_m`: the height of what the object rests on (0: the table); it is set down at
     the grasp's height above that, so one lifted off a pile meets the table at the place.
     `jaw_gap_m` (clearing: `gripper.jaw_opening_m`): the jaws come down open to this gap and
-    release to it (`_preopen`); None (`pick`): the board's own open angle."""
+    release to it (`_preopen_angle`, sent as the pre-grasp move starts); None (`pick`): the board's
+    own open angle."""
     from gripsense.motion.execute import execute_plan
     from gripsense.motion.planner import plan_pick
     from gripsense.pipeline.gripper import GripperSession
@@ -348,8 +349,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         if preopen is not None and step.name in PREOPEN_STEPS and "sent" not in marks:
             # not before the waypoint: the move there can bring a tall object's top (unseen above the
             # camera's near range) between the fingers from the side, and narrowing fingers met it
-            # there (bench scene 1's bottle on a box, knocked over); the jaws take ~0.2 s, the pre-grasp
-            # move 0.6 s, so they are narrow before the descent
+            # there (bench scene 1's bottle on a box, knocked over); the jaws take ~0.2 s, the slow
+            # descent (0.05 m/s) 1.6 s, so they are narrow before the fingers reach the object
             session.preopen(preopen)
             marks["sent"] = True
         if step.name in ARM_STATES:
