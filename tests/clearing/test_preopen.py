@@ -13,9 +13,9 @@ from gripsense.clearing.place import fingers_outline
 from gripsense.emulator import actuator
 from gripsense.errors import InputError
 from gripsense.grasp.fit import JawGeometry
-from gripsense.pipeline.gripper import jaw_opening_m, open_angle_cdeg, servo_model
+from gripsense.pipeline.gripper import PREOPEN_CLEARANCE_M, jaw_opening_m, open_angle_cdeg, servo_model
 
-JAW = JawGeometry()                     # 100 mm opening, 5 mm clearance a side
+JAW = JawGeometry()                     # 100 mm opening
 CAP_CDEG = 12000                        # the board's default max_servo_angle_cdeg
 
 
@@ -24,8 +24,9 @@ def _gap_at(model, cdeg: int) -> float:
 
 
 def test_the_opening_is_the_width_and_the_clearance_on_each_side_capped_at_the_full_opening():
-    assert jaw_opening_m(0.040, JAW) == pytest.approx(0.050)
-    assert jaw_opening_m(0.0, JAW) == pytest.approx(0.010)          # a sliver still passes between clear pads
+    assert PREOPEN_CLEARANCE_M == pytest.approx(0.008)
+    assert jaw_opening_m(0.040, JAW) == pytest.approx(0.056)
+    assert jaw_opening_m(0.0, JAW) == pytest.approx(0.016)          # a sliver still passes between clear pads
     assert jaw_opening_m(0.095, JAW) == pytest.approx(0.100)        # never past the full opening
     for w in np.linspace(0.0, 0.09, 19):
         assert w < jaw_opening_m(w, JAW) <= JAW.opening_m
@@ -78,7 +79,7 @@ def test_servo_model_calibration_file_else_nominal_in_the_simulation_else_none(t
 
 def test_the_narrow_opening_frees_a_turn_the_full_opening_blocked():
     # a 4 cm cube with a neighbour 1.5 cm off each side across the jaws: the open fingers' backs
-    # reach 6 cm out fully open, 3.5 cm at the width and the clearance (2.5 + 1 cm of finger)
+    # reach 6 cm out fully open, 3.8 cm at the width and the clearance (2.8 + 1 cm of finger)
     target = _block((0.3, 0.0, 0.03), (0.02, 0.02, 0.03))
     cand = Candidate(1, np.zeros((2, 2), bool), target, 0.06, np.array([0.3, 0.0]))
     p = SimpleNamespace(grasp=_down(0.3, 0.0, 0.03))
@@ -94,5 +95,5 @@ def test_the_place_outline_of_the_fingers_shrinks_with_the_opening():
     full, narrow = fingers_outline(g, JAW), fingers_outline(g, JAW, jaw_opening_m(0.03, JAW))
     half_y = lambda cells: float(np.max(np.abs(cells[:, 1] - 0.0)))   # closing along base y at yaw 0
     assert half_y(full) == pytest.approx(JAW.opening_m / 2 + 0.010, abs=0.005)
-    assert half_y(narrow) == pytest.approx(0.040 / 2 + 0.010, abs=0.005)
+    assert half_y(narrow) == pytest.approx(0.030 / 2 + PREOPEN_CLEARANCE_M + 0.010, abs=0.005)
     assert len(narrow) < len(full)

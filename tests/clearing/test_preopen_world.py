@@ -10,6 +10,7 @@ from clutter_testlib import resting
 from gripsense.clearing.loop import ClearOptions, run_clear
 from gripsense.clearing.scene import ClutterScene, clearing_cell_path
 from gripsense.config.cell import load_cell
+from gripsense.pipeline.gripper import PREOPEN_CLEARANCE_M
 from gripsense.pipeline.world_rig import WorldRig
 
 
@@ -36,8 +37,8 @@ def test_the_jaws_open_to_the_width_and_the_clearance(block_run):
     _, report, _, gaps = block_run
     pose, jaw = report["grasp_pose"], load_cell(clearing_cell_path()).gripper.jaw()
     assert pose["closing_width_m"] == pytest.approx(0.05, abs=0.006)
-    assert pose["closing_width_m"] + 2 * jaw.clearance_m <= pose["jaw_opening_m"] \
-        <= pose["closing_width_m"] + 2 * jaw.clearance_m + 0.0005
+    assert pose["closing_width_m"] + 2 * PREOPEN_CLEARANCE_M <= pose["jaw_opening_m"] \
+        <= pose["closing_width_m"] + 2 * PREOPEN_CLEARANCE_M + 0.0005
     assert 0 < pose["open_angle_cdeg"]
     # fully open on the way to the waypoint (a tall top may come between the fingers from the side
     # there), narrowed during the pre-grasp move: at the gap (within the servo's errors) coming down

@@ -62,18 +62,23 @@ FAULT_WHY = {
 
 
 # The jaws' opening for one target (issue 16): its width at the grasp (`clearing.choose.jaw_width_m`,
-# about the grasp's centre, so an off-centre target is already in it) plus the cell's
-# jaw_clearance_m (5 mm) on each side, the clearance the planner fits a grasp with
-# (width + 2 x clearance <= opening). On the realistic profile what eats it on one side: the
-# grasp off the target's centre by the hand-eye (1-3 mm) and the arm's and TCP's errors (~1 mm);
-# the servo's zero offset (+-2 deg) and half its backlash (0.5 deg) at 0.8-0.9 mm of gap per
-# degree near the narrow angles, about 1 mm of a jaw; the cloud's noise at the target's flanks
-# (~1 mm). The pads' silicone does not narrow the gap on the way down (the gap is pad face to
-# pad face, uncompressed), and the approach descends straight (the width covers the tips up to
-# the palm, a leaning target included). Never past the full opening.
+# about the grasp's centre as the cloud has it) plus PREOPEN_CLEARANCE_M on each side, never past
+# the full opening. What eats the clearance on one side is where the cloud (and the grasp on it)
+# lies off the world, which no width measured on the cloud shows; on the realistic profile, each
+# error at the top of its range: hand-eye 3 mm and 0.5 deg (3.9 mm at the camera's 0.45 m),
+# principal point 3 px (2.2 mm), TCP 1 mm, arm 0.5 mm, the cloud's noise at the flanks ~1 mm, the
+# servo's zero offset and half its backlash (2.5 deg, ~1 mm of a jaw near the narrow angles): 5.7 mm
+# root-sum-square. 8 mm leaves 2 mm over that. The cell's jaw_clearance_m (5 mm) was too little:
+# bench scene 0's paper cup, its grasp 4.8 mm off its true centre, had both pads land on its rim
+# (16 N, crushed). The pads' silicone does not narrow the gap coming down (pad face to pad face,
+# uncompressed), and the approach descends straight (the width covers the tips up to the palm, a
+# leaning target included).
+PREOPEN_CLEARANCE_M = 0.008
+
+
 def jaw_opening_m(width_m: float, jaw) -> float:
     """The pad-to-pad gap the jaws come down with on a target `width_m` wide (`jaw`: grasp.fit.JawGeometry)."""
-    return min(max(width_m, 0.0) + 2.0 * jaw.clearance_m, jaw.opening_m)
+    return min(max(width_m, 0.0) + 2.0 * PREOPEN_CLEARANCE_M, jaw.opening_m)
 
 
 def servo_model(cell, simulated: bool):
