@@ -23,6 +23,7 @@ from gripsense.pipeline.stages import Progress, timed
 
 ARM_STATES = ("initial", "waypoint", "grasp", "lift", "place")   # the paper's five states
 INITIAL_TOLERANCE_RAD = np.radians(0.5)   # closer than this on every joint is "at the initial pose"
+PREOPEN_STEPS = ("pre-grasp", "grasp")    # the jaws narrow to jaw_gap_m as the first of these starts
 
 
 class StoppedByUser(InputError):
@@ -275,11 +276,15 @@ def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
     return T_new, rig.camera(T_new).capture()
 
 
-def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0):
+def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0,
+             jaw_gap_m: float | None = None):
     """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found).
 
     `object_base_z_m`: the height of what the object rests on (0: the table); it is set down at
-    the grasp's height above that, so one lifted off a pile meets the table at the place."""
+    the grasp's height above that, so one lifted off a pile meets the table at the place.
+    `jaw_gap_m` (clearing: `gripper.jaw_opening_m`): the jaws come down open to this gap and
+    release to it (`_preopen_angle`, sent as the pre-grasp move starts); None (`pick`): the board's
+    own open angle."""
     from gripsense.motion.execute import execute_plan
     from gripsense.motion.planner import plan_pick
     from gripsense.pipeline.gripper import GripperSession
@@ -314,6 +319,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     miss = rig.prepare_grasp(p.tool, p.grasp)
     if miss:
         progress(f"simulation: the planned grasp will miss ({miss})")
+    # the angle now (a bad calibration file fails before anything moves), sent as the arm leaves the waypoint
+    preopen = _preopen_angle(rig, cell, jaw_gap_m, result) if p.tool == "parallel" and jaw_gap_m is not None else None
     holding = {"on": False}
     marks = {"seal": 0, "place": None, "descent": None}
 
@@ -323,6 +330,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
 
     def grasp() -> bool:
         session.phase = "while closing the gripper"
+        if preopen is not None:
+            session.wait_open()           # the jaws narrowed while the arm came down: there by now
         ok = session.close_until_contact()
         result.regrips = session.regrips
         hold(ok)
@@ -337,6 +346,13 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
 
     def before(step) -> None:
         session.check_board()             # no further motion once the board reset or faulted
+        if preopen is not None and step.name in PREOPEN_STEPS and "sent" not in marks:
+            # not before the waypoint: the move there can bring a tall object's top (unseen above the
+            # camera's near range) between the fingers from the side, and narrowing fingers met it
+            # there (bench scene 1's bottle on a box, knocked over); the jaws take ~0.2 s, the slow
+            # descent (0.05 m/s) 1.6 s, so they are narrow before the fingers reach the object
+            session.preopen(preopen)
+            marks["sent"] = True
         if step.name in ARM_STATES:
             _confirm(opts, step.name, step.pose)
         if step.name == "lift" and p.tool == "parallel" and holding["on"]:
@@ -390,6 +406,20 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         result.failure_reason = "; ".join(reasons)
     progress("placed" if result.success else f"failed: {result.failure_reason}")
     return plan
+
+
+def _preopen_angle(rig, cell, gap_m: float, result: PickResult) -> int | None:
+    """The board's open angle for `gap_m` (`gripper.open_angle_cdeg` on `gripper.servo_model`); the
+    report's grasp_pose gets `open_angle_cdeg` and `jaw_opening_m` (the gap that angle gives).
+    None on the bench without a servo calibration (nothing is narrowed)."""
+    from gripsense.pipeline.gripper import open_angle_cdeg, servo_model
+    model = servo_model(cell, rig.simulated)
+    if model is None:
+        return None
+    angle = open_angle_cdeg(model, gap_m, rig.link.config_get("max_servo_angle_cdeg"))
+    result.grasp_pose["open_angle_cdeg"] = angle
+    result.grasp_pose["jaw_opening_m"] = round(float(model.gap_at_angle_m(angle / 100.0)), 5)
+    return angle
 
 
 def _failure(outcome: str, result: PickResult, tool: str, truth: dict, carried: list[dict]) -> list[str]:
