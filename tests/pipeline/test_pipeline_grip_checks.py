@@ -40,6 +40,33 @@ def test_the_lifts_transient_and_what_follows_the_release_do_not_count():
     assert not left_the_jaws(released, 0.0, 2.5, THRESHOLD_N)
 
 
+def _stepped(link):
+    """The board's stepped time as the pick's clock."""
+    board = EmulatorBoard(link.port)
+
+    class Clock:
+        t = 0.0
+
+        def now(self):
+            return self.t
+
+        def wait(self, s):
+            self.t += s
+            board.advance(s)
+            link.heartbeat()              # answered after every frame queued before it (SimClock.sync)
+    return Clock()
+
+
+def test_a_close_on_nothing_from_fully_open_is_no_contact_not_a_board_fault():
+    # the default board closes 120 deg at 30 deg/s: 4 s to the limit, which a fixed 4 s wait for an
+    # event called a dead servo supply (bench scene 0 of issue 16 ended there, "a hardware fault")
+    with GripperLink.open("emu://?object=bottle&present=0&seed=3&autolift=0") as link:
+        session = GripperSession(link, _stepped(link))
+        assert session.close_timeout_s() > 4.0
+        assert session.close_until_contact() is False
+        session.close()
+
+
 def test_a_centred_bottle_loads_both_jaws_and_needs_no_regrip():
     # the emulated board's bottle, met by both pads at once (the one-pad case is the MuJoCo
     # world's: tests/world/test_compliance.py)

@@ -76,6 +76,9 @@ FAULT_WHY = {
 PREOPEN_CLEARANCE_M = 0.008
 
 
+CLOSE_MARGIN_S = 1.0           # a close's travel time plus this, before no event at all is a board fault
+
+
 def jaw_opening_m(width_m: float, jaw) -> float:
     """The pad-to-pad gap the jaws come down with on a target `width_m` wide (`jaw`: grasp.fit.JawGeometry)."""
     return min(max(width_m, 0.0) + 2.0 * PREOPEN_CLEARANCE_M, jaw.opening_m)
@@ -235,13 +238,23 @@ class GripperSession:
         """The ablation: the board holds its first grip and never compensates."""
         self.link.config_set("max_compensations", 0)
 
-    def close_until_contact(self, timeout_s: float = 4.0, settle_s: float = 0.3,
+    def close_timeout_s(self) -> float:
+        """How long a close may take before its silence is a fault: the board's travel from its
+        open angle to its limit at its closing speed (the default board: 120 deg at 30 deg/s, 4 s),
+        and CLOSE_MARGIN_S for the servo's lag and the link."""
+        get = self.link.config_get
+        travel_cdeg = max(0, get("max_servo_angle_cdeg") - get("open_angle_cdeg"))
+        return travel_cdeg / get("closing_speed_cdeg_per_s") + CLOSE_MARGIN_S
+
+    def close_until_contact(self, timeout_s: float | None = None, settle_s: float = 0.3,
                             max_regrips: int | None = None) -> bool:
         """Stage 1: close until the board reports contact, then let the grip settle; open and
         close again (at most `max_regrips` times) while a jaw carries less than the contact
         threshold (`MAX_REGRIPS`). False: no contact. True after the last try even with a jaw
-        unloaded: the carry check (`lost_while_carrying`) then judges the grip."""
+        unloaded: the carry check (`lost_while_carrying`) then judges the grip. `timeout_s` (None:
+        `close_timeout_s`): no contact and no limit event by then is a fault of the board."""
         max_regrips = MAX_REGRIPS if max_regrips is None else max_regrips
+        timeout_s = self.close_timeout_s() if timeout_s is None else timeout_s
         for attempt in range(max_regrips + 1):
             if not self._close_once(timeout_s, settle_s):
                 return False
