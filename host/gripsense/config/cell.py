@@ -95,6 +95,12 @@ class MotionConfig:
     retreat_offset_m: float
     slow_speed_m_s: float
     segment_step_m: float
+    # How much of each slow straight step goes at slow_speed_m_s, the rest at [arm] speed_m_s
+    # (motion.planner.step_moves); math.inf: the whole step slowly.
+    approach_slow_m: float = math.inf
+    lift_slow_m: float = math.inf
+    setdown_slow_m: float = math.inf
+    retreat_slow_m: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -229,6 +235,21 @@ class _Section:
         return lo, hi
 
 
+SLOW_PART_KEYS = ("approach_slow_m", "lift_slow_m", "setdown_slow_m", "retreat_slow_m")
+SLOW_PART_MAX_M = 0.5
+
+
+def _slow_part_m(s: _Section, key: str) -> float:
+    """A [motion] *_slow_m key: a length in metres, or inf (TOML's `inf`) for the whole move slowly."""
+    v = s.raw(key)
+    if isinstance(v, float) and v == math.inf:
+        return v
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= SLOW_PART_MAX_M:
+        raise ConfigError(f"{s.where(key)}: expected a length in metres from 0 to {SLOW_PART_MAX_M} (how much of the move "
+                          f"goes at slow_speed_m_s) or inf (all of it), got {v!r}")
+    return float(v)
+
+
 def _defaults() -> dict:
     text = resources.files("gripsense").joinpath("data/cell.example.toml").read_text()
     return tomllib.loads(text)
@@ -344,7 +365,8 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
         lift_height_m=s.number("lift_height_m", 0.0, 0.4), transfer_height_m=s.number("transfer_height_m", 0.0, 0.5),
         retreat_offset_m=s.number("retreat_offset_m", 0.0, 0.3),
         slow_speed_m_s=s.number("slow_speed_m_s", 0.0, 0.5, lo_open=True),
-        segment_step_m=s.number("segment_step_m", 0.001, 0.1))
+        segment_step_m=s.number("segment_step_m", 0.001, 0.1),
+        **{key: _slow_part_m(s, key) for key in SLOW_PART_KEYS})
 
     s = sec("vacuum")
     vacuum = VacuumConfig(approach_speed_m_s=s.number("approach_speed_m_s", 0.0, 0.1, lo_open=True),

@@ -9,13 +9,13 @@ seal comes from `seal_seen()`.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from gripsense.arm.interface import Arm
 from gripsense.arm.pose import Pose
-from gripsense.motion.planner import PickPlan, PlanError, PlanStep, _check_line
+from gripsense.motion.planner import PickPlan, PlanError, PlanStep, _check_line, step_moves
 from gripsense.motion.vacuum import VacuumApproachResult, vacuum_approach
 
 
@@ -50,6 +50,7 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
         say(f"{name}: reached")
 
     steps = list(plan.steps)
+    line_start = steps[0].pose     # where the current straight step starts: the plan's previous pose
     i = 0
     while i < len(steps):
         step = steps[i]
@@ -76,9 +77,14 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
             stop = report.vacuum.stop_pose
             new_lift = stop.translated(lift.pose.position_m - plan.grasp.position_m)
             _check_line(lift.name, stop, new_lift, arm.get_joints(), arm.tool.tcp_pose(), cell)
-            steps[i + 1] = type(lift)(lift.name, new_lift, lift.joints_rad, lift.motion, lift.speed_m_s)
+            steps[i + 1] = replace(lift, pose=new_lift)
+            line_start = stop
         else:
-            arm.move_linear(step.pose, step.speed_m_s)
+            # a two-speed step's sub-moves, each on the line the plan checked from line_start
+            for pose, speed in step_moves(line_start, step):
+                arm.move_linear(pose, speed)
+        if step.motion != "until_seal":
+            line_start = step.pose
         if after_step is not None:
             after_step(step)
         reached(step.name)
@@ -108,11 +114,15 @@ def _back_out(arm: Arm, plan: PickPlan, reached) -> None:
 
 
 def plan_duration_estimate_s(plan: PickPlan, accel_m_s2: float) -> float:
-    """Lower bound of the motion time of the straight segments (for progress displays)."""
+    """Lower bound of the motion time of the straight segments (for progress displays), each
+    two-speed step as its sub-moves."""
     from gripsense.arm.profile import trapezoid_duration
     total = 0.0
     for a, b in zip(plan.steps, plan.steps[1:]):
-        if b.motion != "joint":
-            total += trapezoid_duration(float(np.linalg.norm(b.pose.position_m - a.pose.position_m)),
-                                        b.speed_m_s, accel_m_s2)
+        if b.motion == "joint":
+            continue
+        start = a.pose
+        for pose, speed in step_moves(a.pose, b):
+            total += trapezoid_duration(float(np.linalg.norm(pose.position_m - start.position_m)), speed, accel_m_s2)
+            start = pose
     return total

@@ -2,7 +2,9 @@
 
 initial -> waypoint -> pre-grasp -> grasp -> lift -> transfer -> place -> retreat -> initial.
 Straight-line segments (orientation slerped) except the first and last, which are joint moves
-from and to the initial joints. Each pose passes the workspace box and table clearances
+from and to the initial joints. A straight step may have two speeds (`PlanStep.fast_speed_m_s`):
+slowly only over the part of it near a contact (the last cm of the jaws' approach and of the
+set-down, the first of the lift and of the retreat), at [arm] speed the rest; `step_moves` cuts it. Each pose passes the workspace box and table clearances
 (gripsense.arm.safety), IK within the joint limits (seeded from the previous pose so the arm
 keeps one configuration), and every segment is checked at `segment_step_m` along its length.
 A plan that fails raises PlanError naming the pose and the reason.
@@ -11,7 +13,7 @@ A plan that fails raises PlanError naming the pose and the reason.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -45,20 +47,32 @@ class PlanError(UnsafeMotionError):
         self.pose = pose
 
 
+SLOW_AT = ("start", "end")
+
+
 @dataclass(frozen=True)
 class PlanStep:
     """Go to `pose` (TCP, base frame) by `motion`: "joint" (joint-interpolated to `joints_rad`),
     "linear" (straight line), or "until_seal" (straight line at the vacuum approach speed,
-    stopping as soon as the seal is seen; `pose` is then the deepest allowed point)."""
+    stopping as soon as the seal is seen; `pose` is then the deepest allowed point).
+
+    A two-speed linear step (`fast_speed_m_s` set) goes at `speed_m_s` only over `slow_m` of its
+    line at its `slow_at` end ("end": the last `slow_m` before `pose`; "start": the first after the
+    previous pose) and at `fast_speed_m_s` over the rest (`step_moves`); `slow_m` 0 is all fast.
+    Without `fast_speed_m_s` the whole step goes at `speed_m_s`."""
 
     name: str
     pose: Pose
     joints_rad: np.ndarray
     motion: str
     speed_m_s: float
+    fast_speed_m_s: float | None = None
+    slow_m: float | None = None
+    slow_at: str | None = None
 
     def to_dict(self) -> dict:
         return {"name": self.name, "motion": self.motion, "speed_m_s": self.speed_m_s,
+                "fast_speed_m_s": self.fast_speed_m_s, "slow_m": self.slow_m, "slow_at": self.slow_at,
                 "joints_deg": [round(float(v), 4) for v in np.degrees(self.joints_rad)], **self.pose.to_dict()}
 
 
@@ -102,14 +116,47 @@ def _check_pose(name: str, pose: Pose, tcp: Pose, cell: CellConfig, where: str =
                         "move the object inside the pick area or adjust [workspace]/[motion] in the cell file", name)
 
 
+def line_pose(start: Pose, end: Pose, s: float) -> Pose:
+    """The pose a fraction `s` of the way along the straight segment from `start` to `end`
+    (position interpolated, orientation slerped): the line `_check_line` checks."""
+    slerp = Slerp([0.0, 1.0], Rotation.concatenate([start.rotation, end.rotation]))
+    return Pose(start.position_m + s * (end.position_m - start.position_m), slerp([s])[0])
+
+
+def step_moves(start: Pose, step: PlanStep) -> list[tuple[Pose, float]]:
+    """The straight moves (target, speed) that make linear step `step` from `start` (the pose the
+    previous step ends at). A two-speed step is cut at a pose on its own line, `slow_m` from its
+    slow end: every sub-move lies on the segment `_check_line` checked for the step, so the plan's
+    checks (workspace, IK, no reconfiguration) cover them as they cover the whole step."""
+    if step.fast_speed_m_s is None:
+        return [(step.pose, step.speed_m_s)]
+    length = float(np.linalg.norm(step.pose.position_m - start.position_m))
+    if step.slow_m <= 0.0 or length <= 0.0:
+        return [(step.pose, step.fast_speed_m_s)]
+    if step.slow_m >= length:
+        return [(step.pose, step.speed_m_s)]
+    if step.slow_at == "start":
+        return [(line_pose(start, step.pose, step.slow_m / length), step.speed_m_s), (step.pose, step.fast_speed_m_s)]
+    return [(line_pose(start, step.pose, 1.0 - step.slow_m / length), step.fast_speed_m_s), (step.pose, step.speed_m_s)]
+
+
+def _two_speed(step: PlanStep, start: Pose, slow_m: float, slow_at: str, fast_speed_m_s: float) -> PlanStep:
+    """`step` (from `start`) slow only over `slow_m` at its `slow_at` end, at `fast_speed_m_s` the rest;
+    unchanged where the slow part covers the whole line or the fast speed is no faster (the example
+    cell's `inf`: its plan stays one speed per step)."""
+    length = float(np.linalg.norm(step.pose.position_m - start.position_m))
+    if slow_m >= length or fast_speed_m_s <= step.speed_m_s:
+        return step
+    return replace(step, fast_speed_m_s=fast_speed_m_s, slow_m=float(slow_m), slow_at=slow_at)
+
+
 def _check_line(name: str, start: Pose, end: Pose, q_start: np.ndarray, tcp: Pose, cell: CellConfig) -> tuple[np.ndarray, int]:
     """Follow the straight segment to pose `name`; returns the joints at its end and the checks made."""
     length, angle = start.distance_to(end)
     steps = max(1, int(np.ceil(max(length / cell.motion.segment_step_m, angle / ROTATION_CHECK_STEP_RAD))))
-    slerp = Slerp([0.0, 1.0], Rotation.concatenate([start.rotation, end.rotation]))
     q = q_start
     for i, s in enumerate(np.linspace(0.0, 1.0, steps + 1)[1:], start=1):
-        p = Pose(start.position_m + s * (end.position_m - start.position_m), slerp([s])[0])
+        p = line_pose(start, end, s)
         _check_pose(name, p, tcp, cell, where=f" (segment, {s:.0%} of the way)")
         q_next = _ik(p, tcp, q, name)
         if np.max(np.abs(q_next - q)) > MAX_JOINT_STEP_RAD:
@@ -260,6 +307,11 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
                 ("transfer", transfer, "linear", cell.arm.speed_m_s),
                 ("place", place_pose, "linear", m.slow_speed_m_s),
                 ("retreat", retreat, "linear", m.slow_speed_m_s)]
+    # Which end of a slow step is near the contact, and how much of it stays slow ([motion] *_slow_m):
+    # the fingers meet the object at the grasp's end, it leaves the table at the lift's start, meets
+    # the table at the set-down's end, and the open pads leave it at the retreat's start.
+    slow_parts = {"grasp": (m.approach_slow_m, "end"), "lift": (m.lift_slow_m, "start"),
+                  "place": (m.setdown_slow_m, "end"), "retreat": (m.retreat_slow_m, "start")}
     steps = [PlanStep("initial", initial, initial_q, "joint", 0.0)]
     checked = 1
     for name, pose, motion, speed in sequence:
@@ -269,7 +321,10 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
             _check_pose(name, pose, tcp, cell)
             q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
         checked += n
-        steps.append(PlanStep(name, pose, q, motion, speed))
+        step = PlanStep(name, pose, q, motion, speed)
+        if motion == "linear" and name in slow_parts:
+            step = _two_speed(step, steps[-1].pose, *slow_parts[name], cell.arm.speed_m_s)
+        steps.append(step)
         if name == "grasp" and motion == "until_seal":
             # The lift may start anywhere between the surface and the deepest point: check from the surface too.
             _check_pose("lift", grasp, tcp, cell)
