@@ -22,7 +22,7 @@ def _write(tmp_path, text):
 def test_the_example_keeps_every_slow_move_whole_and_the_clearing_cell_sets_lengths():
     example, clearing = load_cell().motion, load_cell(CLEARING).motion
     assert all(math.isinf(getattr(example, k)) for k in SLOW_PART_KEYS)
-    assert [getattr(clearing, k) for k in SLOW_PART_KEYS] == [0.03, 0.02, 0.03, 0.02]
+    assert [getattr(clearing, k) for k in SLOW_PART_KEYS] == [math.inf, 0.02, 0.03, 0.02]
 
 
 def test_a_file_without_the_keys_keeps_the_whole_moves_slow_and_a_file_may_set_them(tmp_path):

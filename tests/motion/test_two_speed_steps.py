@@ -142,3 +142,19 @@ def test_the_vacuum_lift_from_where_the_cup_stopped_keeps_its_two_speeds():
 def test_to_dict_has_the_two_speed_fields():
     d = plan_pick(GRASP, "parallel", _cell(**SLOW)).step("place").to_dict()
     assert (d["speed_m_s"], d["fast_speed_m_s"], d["slow_m"], d["slow_at"]) == (0.02, 0.25, 0.03, "end")
+
+
+def test_the_world_arms_whole_plan_trajectory_follows_the_sub_moves():
+    from gripsense.world.arm import Lite6Trajectories, flange_matrices
+    cell = _cell(**SLOW)
+    plan = plan_pick(GRASP, "parallel", cell)
+    two = Lite6Trajectories(cell, "parallel").from_plan(plan)
+    one = Lite6Trajectories(_cell(), "parallel").from_plan(plan_pick(GRASP, "parallel", _cell()))
+    assert two.duration_s < one.duration_s - 2.0          # four slow steps, most of each at 0.25 m/s
+    F = flange_matrices(two.q_rad)
+    tcp = F[:, :3, :3] @ cell.tool("parallel").tcp_pose().position_m + F[:, :3, 3]
+    place = plan.step("place")
+    via = step_moves(plan.step("transfer").pose, place)[0][0].position_m
+    k = int(np.argmin(np.linalg.norm(tcp - via, axis=1)))
+    assert np.linalg.norm(tcp[k] - via) < 5e-4
+    assert np.linalg.norm(tcp[k + 1] - tcp[k - 1]) / (2 * two.dt_s) < 0.005   # it stops at the cut, as the arm does

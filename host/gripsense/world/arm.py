@@ -327,16 +327,18 @@ class Lite6Trajectories:
 
     def from_plan(self, plan, q0=None) -> JointTrajectory:
         """The whole pick plan (`motion.plan_pick`) as one trajectory: joint steps as joint moves,
-        linear and until-seal steps as straight lines at the step's speed (an until-seal step runs
-        to its deepest point: stopping at the seal is for whoever follows it)."""
+        linear and until-seal steps as straight lines at the step's speed, a two-speed step as its
+        sub-moves (`motion.planner.step_moves`; an until-seal step runs to its deepest point:
+        stopping at the seal is for whoever follows it)."""
+        from gripsense.motion.planner import step_moves
         q = np.asarray(plan.steps[0].joints_rad, float) if q0 is None else _joints(q0, "start")
         traj = JointTrajectory(q[None, :].copy(), self.dt_s)
-        for step in plan.steps:
+        for prev, step in zip([plan.steps[0]] + plan.steps, plan.steps):
             if step.motion == "joint":
-                part = self.joint_move(traj.q_rad[-1], step.joints_rad)
-            else:
-                part = self.linear_move(traj.q_rad[-1], step.pose, step.speed_m_s)
-            traj = traj.then(part)
+                traj = traj.then(self.joint_move(traj.q_rad[-1], step.joints_rad))
+                continue
+            for pose, speed in step_moves(prev.pose, step):
+                traj = traj.then(self.linear_move(traj.q_rad[-1], pose, speed))
         return traj
 
     def check(self, traj: JointTrajectory) -> None:
