@@ -158,3 +158,16 @@ def test_the_world_arms_whole_plan_trajectory_follows_the_sub_moves():
     k = int(np.argmin(np.linalg.norm(tcp - via, axis=1)))
     assert np.linalg.norm(tcp[k] - via) < 5e-4
     assert np.linalg.norm(tcp[k + 1] - tcp[k - 1]) / (2 * two.dt_s) < 0.005   # it stops at the cut, as the arm does
+
+
+def test_the_vertical_physics_follows_a_two_speed_lift_at_its_fast_speed():
+    from types import SimpleNamespace
+
+    from gripsense.pipeline.rig import SimRig
+    cell = _cell(**SLOW)
+    plan = plan_pick(GRASP, "parallel", cell)
+    moves = []
+    rig = SimpleNamespace(world=SimpleNamespace(move_gripper=lambda dz, speed_m_s, accel_m_s2: moves.append((dz, speed_m_s))),
+                          arm=SimpleNamespace(get_pose=lambda: plan.step("grasp").pose), cell=cell)
+    SimRig.before_step(rig, plan.step("lift"), True)
+    assert moves == [(pytest.approx(cell.motion.lift_height_m), 0.25)]      # not the slow part's 0.02 m/s

@@ -128,7 +128,10 @@ class SimRig:
         share = abs(delta[2]) / dist        # the vertical part of the straight line's speed and acceleration
         if share < 1e-6:
             return
-        self.world.move_gripper(float(delta[2]), speed_m_s=step.speed_m_s * share,
+        # This physics follows one trapezoid per step: a two-speed step (motion.planner.step_moves)
+        # is followed at its fast speed throughout, the harsher of its two for the held object.
+        speed = step.speed_m_s if step.fast_speed_m_s is None else step.fast_speed_m_s
+        self.world.move_gripper(float(delta[2]), speed_m_s=speed * share,
                                 accel_m_s2=self.cell.arm.accel_m_s2 * share)
 
     def after_step(self, step) -> None:
