@@ -57,12 +57,33 @@ def test_an_object_lying_on_a_pile_rests_at_the_piles_top():
     assert support_height_m(support_ring(frame, mask, T), cloud) == pytest.approx(box.size_m[2] - 0.005, abs=0.003)
 
 
-def test_the_support_is_never_above_the_objects_own_lowest_point():
-    target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.03), _grid(0.27, 0.31, -0.02, -0.02, 0.01)])
+def test_walls_round_an_object_above_its_lowest_seen_point_are_not_its_support():
+    """A wooden block between a bottle and a box, its foot hidden by them: the ring round it shows
+    their walls (6 cm) above its lowest seen point (3.3 cm). Taken as its support (clipped to that
+    point), it was set down 2.8 cm low and pressed into the table: the table is taken instead."""
     target = np.vstack([_grid(0.27, 0.31, -0.02, 0.02, 0.08), _grid(0.27, 0.31, -0.02, -0.02, 0.04)])
-    ring = _grid(0.25, 0.33, -0.04, 0.04, 0.07)                      # walls round it, higher than its foot
-    assert support_height_m(ring, target) == pytest.approx(0.04 - 0.005)
-    assert support_height_m(ring[:3], target) == 0.0, "too few points seen round it: the table"
+    walls = _grid(0.25, 0.33, -0.04, 0.04, 0.07)                     # higher than its foot
+    assert support_height_m(walls, target) == 0.0
+    pile = _grid(0.25, 0.33, -0.04, 0.04, 0.043)                     # at its foot: what it rests on
+    assert support_height_m(pile, target) == pytest.approx(0.04 - 0.005), "never above its lowest point"
+    assert support_height_m(pile[:3], target) == 0.0, "too few points seen round it: the table"
+
+
+def test_a_block_whose_foot_its_neighbours_hide_is_set_down_on_the_table():
+    """The three-object scene of test_clear_run (a block touching a bottle, a box beside), seen as
+    the clearing loop sees it: the block's support is the table."""
+    from clutter_testlib import resting
+    from gripsense.clearing import choose as ch
+    from gripsense.clearing.place import support_ring
+    from gripsense.clearing.scene import ClutterScene, clearing_cell_path
+    from gripsense.clearing.segbench import view_of
+    from gripsense.config.cell import load_cell
+    cell = load_cell(clearing_cell_path())
+    scene = ClutterScene(None, (resting(0, "wooden_block", 0.30, -0.045), resting(1, "bottle", 0.30, 0.012),
+                                resting(2, "box", 0.245, 0.03, yaw=1.571)))
+    frame, T, _, _ = view_of(scene, cell, seed=2)
+    block = min(ch.candidates(frame, T, cell), key=lambda c: np.hypot(*(c.middle_xy - [0.30, -0.045])))
+    assert support_height_m(support_ring(frame, block.mask, T), block.cloud) == 0.0
 
 
 def test_an_object_seen_by_its_top_alone_is_not_set_down_on_the_neighbour_in_front():

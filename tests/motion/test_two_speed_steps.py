@@ -171,3 +171,14 @@ def test_the_vertical_physics_follows_a_two_speed_lift_at_its_fast_speed():
                           arm=SimpleNamespace(get_pose=lambda: plan.step("grasp").pose), cell=cell)
     SimRig.before_step(rig, plan.step("lift"), True)
     assert moves == [(pytest.approx(cell.motion.lift_height_m), 0.25)]      # not the slow part's 0.02 m/s
+
+
+def test_the_set_down_stays_slow_over_the_support_height_it_was_lifted_from():
+    """An object set down as if lifted from a support `object_base_z_m` high meets the table that
+    much before the set-down's end if the support was misread: that part is slow too."""
+    cell = _cell(**SLOW)
+    high = Pose.from_rpy_deg([0.28, 0.05, 0.09], [180, 0, 20])        # 4 cm above a 5 cm pile
+    on_table = plan_pick(high, "parallel", cell).step("place")
+    on_pile = plan_pick(high, "parallel", cell, object_base_z_m=0.05).step("place")
+    assert on_table.slow_m == pytest.approx(0.03)
+    assert on_pile.slow_m == pytest.approx(0.03 + 0.05)

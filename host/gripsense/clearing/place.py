@@ -170,6 +170,7 @@ SUPPORT_MIN_POINTS = 10
 SUPPORT_MIN_M = 0.03
 SUPPORT_MARGIN_M = 0.005
 SUPPORT_SIDE_M = 0.01        # its side seen: this much of it below its top, its lowest seen point this near the support
+SUPPORT_WALL_M = 0.005       # a ring this much above the object's lowest seen point is walls round it, not its support
 
 
 def support_ring(frame, mask: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
@@ -207,6 +208,12 @@ def support_height_m(ring_points: np.ndarray, target_cloud: np.ndarray) -> float
     # top alone (its near side hidden behind a neighbour), the ring shows that neighbour's top,
     # which put a box standing on the table 5 cm up (bench scene 13)
     if lowest_own - height > SUPPORT_SIDE_M or top - lowest_own < SUPPORT_SIDE_M:
+        return 0.0
+    # nor where the ring stands above the object's own lowest seen point: it shows neighbours' walls
+    # round a foot they hide, not what the object rests on (a wooden block between a bottle and a
+    # box, its foot hidden, had a ring at 6 cm and its lowest point at 3.3 cm; set down 2.8 cm low,
+    # then 8.2 cm once the bottle leaned on it, the cup pressed it into the table at 1810 N)
+    if height - lowest_own > SUPPORT_WALL_M:
         return 0.0
     height = min(height, lowest_own)
     return height - SUPPORT_MARGIN_M if height >= SUPPORT_MIN_M else 0.0

@@ -310,8 +310,12 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     # Which end of a slow step is near the contact, and how much of it stays slow ([motion] *_slow_m):
     # the fingers meet the object at the grasp's end, it leaves the table at the lift's start, meets
     # the table at the set-down's end, and the open pads leave it at the retreat's start.
+    # The set-down's slow part also covers the support height the object is set down as if lifted
+    # from (`object_base_z_m`): were that estimate wrong, the object would meet the table up to that
+    # much before the set-down's end, and it must meet it slowly. A block beside a taller bottle,
+    # its support read 8.2 cm off the bottle's side, met the table at arm speed (1810 N on the cup).
     slow_parts = {"grasp": (m.approach_slow_m, "end"), "lift": (m.lift_slow_m, "start"),
-                  "place": (m.setdown_slow_m, "end"), "retreat": (m.retreat_slow_m, "start")}
+                  "place": (m.setdown_slow_m + max(0.0, object_base_z_m), "end"), "retreat": (m.retreat_slow_m, "start")}
     steps = [PlanStep("initial", initial, initial_q, "joint", 0.0)]
     checked = 1
     for name, pose, motion, speed in sequence:
