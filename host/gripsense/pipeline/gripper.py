@@ -247,22 +247,39 @@ class GripperSession:
         return travel_cdeg / get("closing_speed_cdeg_per_s") + CLOSE_MARGIN_S
 
     def close_until_contact(self, timeout_s: float | None = None, settle_s: float = 0.3,
-                            max_regrips: int | None = None) -> bool:
+                            max_regrips: int | None = None, recentre=None) -> bool:
         """Stage 1: close until the board reports contact, then let the grip settle; open and
         close again (at most `max_regrips` times) while a jaw carries less than the contact
         threshold (`MAX_REGRIPS`). False: no contact. True after the last try even with a jaw
         unloaded: the carry check (`lost_while_carrying`) then judges the grip. `timeout_s` (None:
-        `close_timeout_s`): no contact and no limit event by then is a fault of the board."""
+        `close_timeout_s`): no contact and no limit event by then is a fault of the board.
+        `recentre(side, servo_angle_rad)`, called once the jaws are open again before each re-grip:
+        the object is off-centre towards `side` (+1: the left jaw, channels 0-3, carried more; -1:
+        the right) and the jaws stood at that servo angle when they stopped on it."""
         max_regrips = MAX_REGRIPS if max_regrips is None else max_regrips
         timeout_s = self.close_timeout_s() if timeout_s is None else timeout_s
         for attempt in range(max_regrips + 1):
+            started = self.sample_count()
             if not self._close_once(timeout_s, settle_s):
                 return False
             if attempt == max_regrips or self.both_jaws_loaded():
                 return True
             self.regrips += 1
+            side, angle = self._loaded_side(started)
             self.release()
+            if recentre is not None:
+                recentre(side, angle)
         return True
+
+    def _loaded_side(self, since: int) -> tuple[int, float]:
+        """(+1 where the left jaw's peak since sample `since` (the close's start) beats the right's, else -1;
+        the servo angle of the latest telemetry). Peaks, not the latest sample: the one pad's force
+        flickers as the board compensates (both read 0 for single samples)."""
+        with self._lock:
+            recent = [s for _, s in self.samples[since:]] or [self.samples[-1][1]]
+        left = max(sum(s.forces_n[LEFT_JAW]) for s in recent)
+        right = max(sum(s.forces_n[RIGHT_JAW]) for s in recent)
+        return (1 if left >= right else -1), float(recent[-1].servo_angle_rad)
 
     def both_jaws_loaded(self) -> bool:
         """Does each jaw's summed force in the latest telemetry reach the contact threshold?"""

@@ -323,6 +323,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     preopen = _preopen_angle(rig, cell, jaw_gap_m, result) if p.tool == "parallel" and jaw_gap_m is not None else None
     holding = {"on": False}
     marks = {"seal": 0, "place": None, "descent": None}
+    recentre = _recentre(rig, cell, p, progress)
 
     def hold(on: bool) -> None:
         holding["on"] = on
@@ -332,7 +333,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         session.phase = "while closing the gripper"
         if preopen is not None:
             session.wait_open()           # the jaws narrowed while the arm came down: there by now
-        ok = session.close_until_contact()
+        ok = session.close_until_contact(recentre=recentre if p.tool == "parallel" else None)
         result.regrips = session.regrips
         hold(ok)
         progress("grasp: contact, holding" if ok else "grasp: closed without contact")
@@ -406,6 +407,35 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         result.failure_reason = "; ".join(reasons)
     progress("placed" if result.success else f"failed: {result.failure_reason}")
     return plan
+
+
+RECENTRE_MIN_M = 0.002         # a re-grip moves the open jaws at least this far towards the loaded jaw ...
+RECENTRE_DEFAULT_M = 0.004     # ... this far where no servo model gives the gap (the bench uncalibrated) ...
+
+
+def _recentre(rig, cell, p: Perception, progress):
+    """`GripperSession.close_until_contact`'s `recentre`: before a re-grip the open jaws move along
+    their closing axis towards the jaw that carried the object, by half of what the gap at the stop
+    (its servo angle, `gripper.servo_model`) exceeded the target's width, the object's offset from
+    the TCP. The board stops closing at the first sensor at 0.4 N (the paper's contact), so a grasp
+    off-centre by a few mm (the bench errors: hand-eye, intrinsics, up to about 6 mm) held the
+    object by one pad; the re-grip at the same place met it the same way (a bottle pushed 8 mm,
+    never lifted). At most PREOPEN_CLEARANCE_M (the far finger stays off the object coming back)."""
+    from gripsense.pipeline.gripper import PREOPEN_CLEARANCE_M, servo_model
+    model = servo_model(cell, rig.simulated)
+    width = p.grasp_info.get("closing_width_m")
+
+    def recentre(side: int, servo_angle_rad: float) -> None:
+        shift = RECENTRE_DEFAULT_M
+        if model is not None and width is not None:
+            shift = (float(model.gap_at_angle_m(np.degrees(servo_angle_rad))) - width) / 2.0
+        shift = float(np.clip(shift, RECENTRE_MIN_M, PREOPEN_CLEARANCE_M))
+        pose = rig.arm.get_pose()
+        # the left jaw (FSR channels 0-3) stands on the TCP's +y side (world.scene, the board's wiring)
+        progress(f"grasp: one jaw loaded; moving the open jaws {shift * 1000:.1f} mm towards the "
+                 f"{'left' if side > 0 else 'right'} one to grip again")
+        rig.arm.move_linear(pose.translated(side * shift * pose.axis(1)), cell.motion.slow_speed_m_s)
+    return recentre
 
 
 def _preopen_angle(rig, cell, gap_m: float, result: PickResult) -> int | None:

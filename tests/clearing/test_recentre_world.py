@@ -1,0 +1,46 @@
+"""The MuJoCo world: a jaw grasp off-centre by a perception error holds the object by one pad; the re-grip moves the open jaws over it."""
+
+from dataclasses import replace
+
+import pytest
+
+from clutter_testlib import resting
+
+from gripsense.clearing import choose as ch
+from gripsense.clearing.loop import ClearOptions, run_clear
+from gripsense.clearing.scene import ClutterScene, clearing_cell_path
+from gripsense.pipeline import pick
+
+OFFSET_M = 0.007           # along the closing axis: within the realistic profile's errors (about 6 mm RSS, 8 mm at the tail)
+
+
+def _clear_off_centre(tmp_path, monkeypatch):
+    """One upright wooden block, the jaws only, the chosen grasp moved OFFSET_M along its closing axis."""
+    real = ch.choose
+
+    def off_centre(*args, **kwargs):
+        choice = real(*args, **kwargs)
+        g = choice.perception.grasp
+        moved = g.translated(OFFSET_M * g.axis(1))
+        info = dict(choice.perception.grasp_info, position_m=moved.position_m.tolist())
+        return replace(choice, perception=replace(choice.perception, grasp=moved, grasp_info=info))
+
+    monkeypatch.setattr(ch, "choose", off_centre)
+    scene = ClutterScene(None, (resting(0, "wooden_block", 0.25, 0.0),))
+    result = run_clear(scene, ClearOptions(seed=1, mode="jaw", max_attempts=1, quiet=True, profile="ideal",
+                                           cell=clearing_cell_path(), run_dir=str(tmp_path)))
+    return result, (tmp_path / "attempt-01" / "log.txt").read_text()
+
+
+def test_an_off_centre_grasp_is_gripped_again_over_the_object_and_held(tmp_path, monkeypatch):
+    result, log = _clear_off_centre(tmp_path, monkeypatch)
+    assert "one jaw loaded; moving the open jaws" in log
+    assert result.successes == 1, result.attempt_list[0].failure_reason
+
+
+def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, monkeypatch):
+    """The control: the re-grip at the same place meets the block the same way."""
+    monkeypatch.setattr(pick, "_recentre", lambda rig, cell, p, progress: None)
+    result, log = _clear_off_centre(tmp_path, monkeypatch)
+    assert "one jaw loaded" not in log
+    assert result.successes == 0
