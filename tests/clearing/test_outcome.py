@@ -338,3 +338,44 @@ def test_a_slot_whose_carry_the_planner_refuses_is_passed_over_and_not_held_agai
     lines.clear()
     assert _plannable_slot(area, choice, own, None, None, 0.0, 0.2, cell, lines.append) is None
     assert len(lines) == SLOT_PLANS, lines
+
+
+def test_the_place_error_is_measured_from_where_the_middle_should_rest_not_from_the_tcps_slot():
+    """An object grasped 6 cm from its middle and carried without turning rests 6 cm from the slot
+    the TCP went to: that is where it should be, not a 60 mm place error (`WorldRig.outcome`
+    measures from `place_target_xy`)."""
+    from contextlib import ExitStack
+    from gripsense.clearing.rig import ClearingRig
+    from gripsense.clearing.scene import ClutterObject, ClutterScene, clearing_cell_path
+    from gripsense.config.cell import load_cell
+    from gripsense.objects import get_object
+    cell = load_cell(clearing_cell_path())
+    block = ClutterObject(0, get_object("wooden_block"), "upright", (0.20, 0.25, 0.0), (1, 0, 0, 0))
+    with ExitStack() as stack:
+        rig = ClearingRig(cell, ClutterScene(None, (block,)), stack, seed=0)
+        rig.begin_attempt(0, (0.20, 0.25, 0.0))
+        assert np.allclose(rig.place_target_xy(), (0.20, 0.25))
+        rig.begin_attempt(0, (0.14, 0.25, 0.0), rest_xy_m=(0.20, 0.25))
+        assert np.allclose(rig.place_target_xy(), (0.20, 0.25))
+
+
+def test_a_cup_grasp_just_past_the_pick_areas_edge_is_planned_and_one_further_is_not():
+    """An object dropped into the pick area rests partly past its edge (bench scene 2's box: its cup
+    grasp 5 mm past it, too wide for the jaws, never tried). A clearing attempt grasps within the
+    candidates' 2 cm slack round the pick area; the workspace bounds it as every pose."""
+    import pytest as _pytest
+    from gripsense.arm.pose import Pose
+    from gripsense.clearing.rig import attempt_cell
+    from gripsense.clearing.scene import clearing_cell_path
+    from gripsense.config.cell import load_cell
+    from gripsense.motion.planner import PlanError, plan_pick
+    from scipy.spatial.transform import Rotation
+    cell = load_cell(clearing_cell_path())
+    down = Rotation.from_euler("x", 180.0, degrees=True)
+    edge = cell.pick_area.x_m[1]
+    attempt = attempt_cell(cell, (0.15, 0.25, 0.0))
+    plan_pick(Pose(np.array([edge + 0.015, 0.0, 0.06]), down), "vacuum", attempt, object_top_z_m=0.06)
+    with _pytest.raises(PlanError, match="outside the pick area"):
+        plan_pick(Pose(np.array([edge + 0.015, 0.0, 0.06]), down), "vacuum", cell, place_position_m=(0.15, 0.25, 0.0))
+    with _pytest.raises(PlanError, match="outside the pick area"):
+        plan_pick(Pose(np.array([edge + 0.03, 0.0, 0.06]), down), "vacuum", attempt, object_top_z_m=0.06)

@@ -77,8 +77,9 @@ class BenchClearingRig(BenchRig):
         self.seen_left = [np.asarray(m, float) for m in middles]
         return ids
 
-    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None) -> None:
-        self.cell = attempt_cell(self.run_cell, place_position_m, transfer_height_m)
+    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None,
+                      rest_xy_m=None) -> None:
+        self.cell = attempt_cell(self.run_cell, place_position_m, transfer_height_m)   # rest_xy_m: no world judges it
 
     def read_poses(self) -> None:
         pass                                          # nothing tracks the objects between captures

@@ -19,7 +19,7 @@ import numpy as np
 
 from gripsense.clearing import choose as ch
 from gripsense.clearing.place import PlaceArea, fingers_outline, outline, seen_above_table, support_height_m, support_ring
-from gripsense.clearing.rig import ClearingRig
+from gripsense.clearing.rig import ClearingRig, grasp_area
 from gripsense.clearing.scene import ClutterScene
 from gripsense.clearing.timing import TimedProgress, stage_times
 from gripsense.errors import GripsenseError, HardwareError, InputError
@@ -102,7 +102,7 @@ class _State:
 
     area: PlaceArea
     failures: list = field(default_factory=list)     # (middle_xy, tool, turn_deg, moved) of each failure
-    no_room: list = field(default_factory=list)      # middles of objects the place area has no room for
+    no_room: list = field(default_factory=list)      # middles of objects no place area has room for, since the last attempt
     pictures: dict = field(default_factory=dict)
     unplanned: int = 0
     crushed: set = field(default_factory=set)        # scene ids of crushed objects: left where they are, never tried again
@@ -170,7 +170,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         if not cands:
             result.stopped_because = ("only crushed objects are left" if state.crushed else "the pick area is empty")
             return
-        choice = ch.choose(frame, T, cands, state.failures, opts.mode, cell.gripper.jaw(), cell.pick_area,
+        choice = ch.choose(frame, T, cands, state.failures, opts.mode, cell.gripper.jaw(), grasp_area(cell),
                            state.no_room, narrow)
         for line in (choice.skipped if choice is not None else ch.LAST_SKIPPED):
             say(f"passed over: {line}")
@@ -199,6 +199,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
                 return
             continue                     # nothing moved: not an attempt
         state.unplanned = 0
+        state.no_room.clear()            # the table and the carry heights changed: each object is looked at again
         if attempt.crushed:
             state.crushed.add(k)
         result.attempt_list.append(attempt)
@@ -358,7 +359,9 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there; the
     jaws open to `gap_m` (None: the board's own open angle)."""
     p = choice.perception
-    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m)
+    # carried without turning, its middle comes to rest as far from the slot (the TCP's) as it lay from the grasp
+    rest_xy = np.asarray(slot, float)[:2] + choice.candidate.middle_xy - p.grasp.position_m[:2]
+    rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m, rest_xy_m=rest_xy)
     obj = rig.scene.objects[k]
     result = PickResult(success=False, object=obj.name, seed=popts.seed)
     result.tool, result.grasp_pose, result.vacuum = p.tool, p.grasp_info, p.decision.to_dict()

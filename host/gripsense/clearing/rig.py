@@ -49,13 +49,25 @@ def object_scenario(scene: ClutterScene, k: int, seed: int, profile: str) -> Clu
                            "lying", 0.0, 0.0, drawn)
 
 
+def grasp_area(cell):
+    """Where a clearing attempt may grasp: the pick area and the candidates' slack round it
+    (`choose.AREA_SLACK_M`, 2 cm), inside the workspace. An object dropped into the pick area
+    rests partly beyond its edge (a box 1 cm past it had its cup grasp refused, and no jaw grasp
+    fits it: never tried); the workspace box, which every pose is checked against, is the limit."""
+    from gripsense.clearing.choose import AREA_SLACK_M
+    from gripsense.config.cell import Box
+    a, ws = cell.pick_area, cell.workspace
+    return Box(x_m=(max(a.x_m[0] - AREA_SLACK_M, ws.x_m[0]), min(a.x_m[1] + AREA_SLACK_M, ws.x_m[1])),
+               y_m=(max(a.y_m[0] - AREA_SLACK_M, ws.y_m[0]), min(a.y_m[1] + AREA_SLACK_M, ws.y_m[1])))
+
+
 def attempt_cell(run_cell, place_position_m, transfer_height_m: float | None = None):
     """The run's cell as one attempt uses it: its own slot as the [place] position, carried with the
-    TCP at `transfer_height_m` (None: the cell's transfer height)."""
+    TCP at `transfer_height_m` (None: the cell's transfer height), grasping in `grasp_area`."""
     motion = run_cell.motion if transfer_height_m is None else replace(run_cell.motion,
                                                                        transfer_height_m=float(transfer_height_m))
     return replace(run_cell, place=replace(run_cell.place, position_m=tuple(float(v) for v in place_position_m)),
-                   motion=motion)
+                   motion=motion, pick_area=grasp_area(run_cell))
 
 
 class ClearingRig(WorldRig):
@@ -91,10 +103,14 @@ class ClearingRig(WorldRig):
             T[2, 3] -= self.world.table_z_m
             self.poses[k] = T
 
-    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None) -> None:
-        """Object k is the target of the next pick, placed at `place_position_m`, carried with the
-        TCP at `transfer_height_m` (None: the cell's)."""
+    def begin_attempt(self, k: int, place_position_m, transfer_height_m: float | None = None,
+                      rest_xy_m=None) -> None:
+        """Object k is the target of the next pick, placed at `place_position_m` (the TCP's slot),
+        carried with the TCP at `transfer_height_m` (None: the cell's); `rest_xy_m`: where its
+        middle should then come to rest (None: the slot itself), which the world's verdict measures
+        the place error from."""
         self.read_poses()
+        self._rest_xy = None if rest_xy_m is None else np.asarray(rest_xy_m, float)[:2]
         self.order = [k] + [j for j in range(len(self.scene.objects)) if j != k]
         self.scenario = object_scenario(self.scene, k, self._seed, self._profile)
         self.spec = self.scene.objects[k].spec
@@ -105,6 +121,9 @@ class ClearingRig(WorldRig):
         self._build_world(self._world_tool)
         self._start_elevation_rad = axis_elevation_rad(self.poses[k])
         self._attach()
+
+    def place_target_xy(self) -> np.ndarray:
+        return super().place_target_xy() if getattr(self, "_rest_xy", None) is None else self._rest_xy
 
     def _begin_trial(self) -> None:
         super()._begin_trial()

@@ -410,6 +410,11 @@ class WorldRig:
             if self._held_from is not None:
                 self._slide_m = float(np.linalg.norm(self._object_in_tcp() - self._held_from))
 
+    def place_target_xy(self) -> np.ndarray:
+        """Where the object should come to rest (x, y): the cell's [place] position (a pick places the
+        object's base there, grasped over its middle)."""
+        return np.asarray(self.cell.place.position_m, float)[:2]
+
     def _object_in_tcp(self) -> np.ndarray:
         T = np.linalg.inv(self.world.gripper_pose()) @ self.world.object_pose()
         return T[:3, 3].copy()
@@ -425,7 +430,7 @@ class WorldRig:
             # lying or inverted: where it lies is the middle of its local z extent (as Placement's x, y),
             # not its base centre (a lying can's base is half its length from its middle)
             pos = pos + T_obj[:3, 2] * (self.spec.top_height_m / 2)
-        place = np.asarray(self.cell.place.position_m, float)
+        place = self.place_target_xy()
         place_error = float(np.hypot(pos[0] - place[0], pos[1] - place[1]))
         pressure = self.world.cup.pressure_pa if self.world.cup is not None else 0.0
         out = {"dropped": bool(v.dropped), "crushed": bool(v.damaged), "lifted": bool(v.lifted),
