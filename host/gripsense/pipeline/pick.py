@@ -323,7 +323,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     preopen = _preopen_angle(rig, cell, jaw_gap_m, result) if p.tool == "parallel" and jaw_gap_m is not None else None
     holding = {"on": False}
     marks = {"seal": 0, "place": None, "descent": None}
-    recentre = _recentre(rig, cell, p, progress)
+    # with the jaws narrowed only (`clear`): `pick`, the paper's experiment, keeps its re-grip in place
+    recentre = _recentre(rig, cell, p, progress) if preopen is not None else None
 
     def hold(on: bool) -> None:
         holding["on"] = on
@@ -409,8 +410,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     return plan
 
 
-RECENTRE_MIN_M = 0.002         # a re-grip moves the open jaws at least this far towards the loaded jaw ...
-RECENTRE_DEFAULT_M = 0.004     # ... this far where no servo model gives the gap (the bench uncalibrated) ...
+RECENTRE_MIN_M = 0.002         # a re-grip moves the open jaws at least this far towards the loaded jaw
 
 
 def _recentre(rig, cell, p: Perception, progress):
@@ -420,16 +420,24 @@ def _recentre(rig, cell, p: Perception, progress):
     the TCP. The board stops closing at the first sensor at 0.4 N (the paper's contact), so a grasp
     off-centre by a few mm (the bench errors: hand-eye, intrinsics, up to about 6 mm) held the
     object by one pad; the re-grip at the same place met it the same way (a bottle pushed 8 mm,
-    never lifted). At most PREOPEN_CLEARANCE_M (the far finger stays off the object coming back)."""
+    never lifted). At most PREOPEN_CLEARANCE_M in all (the far finger stays off the object coming
+    back), and only ever towards the side loaded first: a later re-grip loaded on the other side
+    means the close pushed the object, and going back after it pushed a bottle 12 cm (a trial with
+    `pick --sim --object bottle --seed 2`, the jaws fully open). `clear` only, with the jaws narrowed."""
     from gripsense.pipeline.gripper import PREOPEN_CLEARANCE_M, servo_model
-    model = servo_model(cell, rig.simulated)
-    width = p.grasp_info.get("closing_width_m")
+    model = servo_model(cell, rig.simulated)          # there: the jaws were narrowed with it
+    width = p.grasp_info["closing_width_m"]
+    moved = {"side": 0, "m": 0.0}
 
     def recentre(side: int, servo_angle_rad: float) -> None:
-        shift = RECENTRE_DEFAULT_M
-        if model is not None and width is not None:
-            shift = (float(model.gap_at_angle_m(np.degrees(servo_angle_rad))) - width) / 2.0
-        shift = float(np.clip(shift, RECENTRE_MIN_M, PREOPEN_CLEARANCE_M))
+        if moved["side"] not in (0, side):
+            progress("grasp: the other jaw loaded now; gripping again where the jaws are")
+            return
+        shift = (float(model.gap_at_angle_m(np.degrees(servo_angle_rad))) - width) / 2.0
+        shift = float(np.clip(shift, RECENTRE_MIN_M, PREOPEN_CLEARANCE_M - moved["m"]))
+        if shift <= 0.0:
+            return
+        moved["side"], moved["m"] = side, moved["m"] + shift
         pose = rig.arm.get_pose()
         # the left jaw (FSR channels 0-3) stands on the TCP's +y side (world.scene, the board's wiring)
         progress(f"grasp: one jaw loaded; moving the open jaws {shift * 1000:.1f} mm towards the "
