@@ -48,7 +48,9 @@ def test_bench_reports_cycle_exact_numbers(capsys):
 
 def test_unmodified_host_link_over_a_pty(tmp_path):
     with PtyBoard(eeprom_path=tmp_path / "ee.bin") as board:
-        with GripperLink.open(board.path, baudrate=1_000_000, heartbeat_s=0.2) as link:
+        # simavr runs the image in real time: on a loaded 2-core machine its boot and first answer
+        # took over the default 5 s handshake once; the wait is not what this test is about
+        with GripperLink.open(board.path, baudrate=1_000_000, heartbeat_s=0.2, handshake_timeout_s=20.0) as link:
             assert link.identity["board"] == g.Board.ATMEGA2560
             link.config_set("telemetry_rate_hz", 200)
             assert link.config_get("telemetry_rate_hz") == 200
