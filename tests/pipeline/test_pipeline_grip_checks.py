@@ -71,19 +71,7 @@ def test_a_centred_bottle_loads_both_jaws_and_needs_no_regrip():
     # the emulated board's bottle, met by both pads at once (the one-pad case is the MuJoCo
     # world's: tests/world/test_compliance.py)
     with GripperLink.open("emu://?object=bottle&seed=3&autolift=0") as link:
-        board = EmulatorBoard(link.port)
-
-        class Clock:                      # the board's stepped time is the pick's clock here
-            t = 0.0
-
-            def now(self):
-                return self.t
-
-            def wait(self, s):
-                self.t += s
-                board.advance(s)
-                link.heartbeat()          # answered after every frame queued before it (SimClock.sync)
-        session = GripperSession(link, Clock())
+        session = GripperSession(link, _stepped(link))
         assert session.close_until_contact()
         assert session.regrips == 0
         assert session.both_jaws_loaded()
