@@ -83,11 +83,11 @@ def test_an_object_that_failed_its_tries_is_left_and_a_refused_plan_is_not_a_try
     cands = ch.candidates(frame, T, cell)
     assert len(cands) == 1
     here = cands[0].middle_xy
-    refused = [(here, "parallel", 0.0, False), (here, "vacuum", 0.0, False)]     # the planner refused: nothing moved
+    refused = [(here, "parallel", 0.0, False, None), (here, "vacuum", 0.0, False, None)]   # the planner refused: nothing moved
     assert ch.choose(frame, T, cands, refused, "both", cell.gripper.jaw(), cell.pick_area) is not None
-    tried = [(here, "vacuum", 0.0, True), (here, "parallel", 45.0, True)][:ch.MAX_TRIES_PER_OBJECT]
+    tried = [(here, "vacuum", 0.0, True, None), (here, "parallel", 45.0, True, None)][:ch.MAX_TRIES_PER_OBJECT]
     assert ch.choose(frame, T, cands, tried, "both", cell.gripper.jaw(), cell.pick_area) is None
-    assert any("failed 2 times here" in line for line in ch.LAST_SKIPPED), ch.LAST_SKIPPED
+    assert any("failed 2 times" in line for line in ch.LAST_SKIPPED), ch.LAST_SKIPPED
 
 
 def test_when_nothing_is_free_a_grasp_whose_finger_goes_through_a_neighbour_is_not_forced():
@@ -101,8 +101,26 @@ def test_when_nothing_is_free_a_grasp_whose_finger_goes_through_a_neighbour_is_n
                                 clearing_cell_path())
     cands = ch.candidates(frame, T, cell)
     assert len(cands) == 5
-    tried = [(c.middle_xy, "parallel", 0.0, True) for c in cands if np.hypot(*(c.middle_xy - [0.25, 0.0])) > 0.03
+    tried = [(c.middle_xy, "parallel", 0.0, True, None) for c in cands if np.hypot(*(c.middle_xy - [0.25, 0.0])) > 0.03
              for _ in range(ch.MAX_TRIES_PER_OBJECT)]     # the four outer blocks failed their tries: the middle is left
     choice = ch.choose(frame, T, cands, tried, "jaw", cell.gripper.jaw(), cell.pick_area)
     assert choice is None, choice and choice.skipped
     assert any(f"more than {ch.FORCED_MAX_POINTS}" in line for line in ch.LAST_SKIPPED), ch.LAST_SKIPPED
+
+
+def test_an_object_that_failed_its_tries_and_fell_elsewhere_is_known_by_its_look():
+    """A pen dropped after a failed lift lands a few cm off (tried 4 times, a "new" object at each
+    place): its colour, extents and top say it is the one that failed; another object is not."""
+    from gripsense.clearing import choose as ch
+    from gripsense.clearing.scene import clearing_cell_path
+    cell, frame, T = _one_scene([("wooden_block", (0.22, -0.05, 0.0)), ("bottle", (0.29, 0.06, 0.0))],
+                                clearing_cell_path())
+    cands = ch.candidates(frame, T, cell)
+    block = min(cands, key=lambda c: np.hypot(*(c.middle_xy - [0.22, -0.05])))
+    bottle = next(c for c in cands if c is not block)
+    assert ch.same_look(block.look, block.look) and not ch.same_look(block.look, bottle.look)
+    elsewhere = bottle.middle_xy + [-0.08, 0.0]               # where the bottle (the taller: first) lay when it failed
+    tried = [(elsewhere, "parallel", 0.0, True, bottle.look), (elsewhere, "parallel", 45.0, True, bottle.look)]
+    choice = ch.choose(frame, T, cands, tried, "both", cell.gripper.jaw(), cell.pick_area)
+    assert choice is not None and choice.candidate is block, choice and choice.skipped
+    assert any("failed 2 times" in line for line in choice.skipped), choice.skipped

@@ -58,13 +58,36 @@ LAST_SKIPPED: list[str] = []              # why the last `choose` that found not
 
 @dataclass
 class Candidate:
-    """One object seen on the table: its mask, cloud, top and middle."""
+    """One object seen on the table: its mask, cloud, top and middle; `look` (`looks`) to know it
+    again where it fell elsewhere."""
 
     label: int
     mask: np.ndarray
     cloud: np.ndarray
     top_z_m: float
     middle_xy: np.ndarray
+    look: np.ndarray | None = None
+
+
+LOOK_TOLERANCE = np.array([0.04, 0.04, 0.02, 0.015, 0.02])   # chromaticity r, g; long and short extent, top (m)
+LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off the lift lands near; a twin further off is another)
+
+
+def looks(rgb: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> np.ndarray:
+    """What a camera knows an object by when it is not where it was: its mean rg chromaticity
+    (shading-free, as `colour_split`), its extents along its outline's long and short axes (5-95th
+    percentile of the cloud) and its top. A pen dropped after a failed lift lands a few cm away
+    and was tried 4 times, each time "a new object" at its new place."""
+    c = np.asarray(rgb, float)[mask]
+    chroma = (c[:, :2] / (c.sum(axis=1, keepdims=True) + CHROMA_DARK)).mean(axis=0) if len(c) else np.zeros(2)
+    xy = cloud[:, :2] - cloud[:, :2].mean(axis=0)
+    axes = np.linalg.svd(xy, full_matrices=False)[2] if len(xy) >= 2 else np.eye(2)
+    spread = [float(np.subtract(*np.percentile(xy @ a, [95, 5]))) for a in axes]
+    return np.array([*chroma, max(spread), min(spread), float(np.percentile(cloud[:, 2], 99.5))])
+
+
+def same_look(a, b) -> bool:
+    return a is not None and b is not None and bool(np.all(np.abs(np.asarray(a) - np.asarray(b)) <= LOOK_TOLERANCE))
 
 
 @dataclass
@@ -120,7 +143,8 @@ def candidates(frame, T_base_camera, cell) -> list[Candidate]:
         mid = np.median(cloud[:, :2], axis=0)
         if not (x0 - AREA_SLACK_M <= mid[0] <= x1 + AREA_SLACK_M and y0 - AREA_SLACK_M <= mid[1] <= y1 + AREA_SLACK_M):
             continue                      # the place area's objects, or one that left the table
-        out.append(Candidate(k, mask, cloud, float(np.percentile(cloud[:, 2], 99.5)), mid))
+        out.append(Candidate(k, mask, cloud, float(np.percentile(cloud[:, 2], 99.5)), mid,
+                             looks(frame.color_rgb, mask, cloud)))
     return out
 
 
@@ -266,13 +290,16 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
            mode: str, jaw, pick_area, exclude: list = (), narrow: bool = False) -> Choice | None:
     """The next object and grasp (see the module docstring); None when nothing can be tried.
 
-    `failures`: (middle_xy, tool, turn_deg, moved) of every failed attempt so far (`moved` False: a
-    grasp the planner refused, which counts for the memory but not as one of the object's
-    MAX_TRIES_PER_OBJECT tries); `exclude`: middles of objects not to try at all (no room for them
+    `failures`: (middle_xy, tool, turn_deg, moved, look) of every failed attempt so far (`moved`
+    False: a grasp the planner refused, which counts for the memory but not as one of the object's
+    MAX_TRIES_PER_OBJECT tries, which count failures at its place or of its look, `same_look`); `exclude`: middles of objects not to try at all (no room for them
     in the place area); `narrow`: the jaws open only to the target's width and the clearance
     (`loop.jaw_gap_m`), else fully."""
+    def at(f: tuple, c: Candidate, radius_m: float = MEMORY_RADIUS_M) -> bool:
+        return bool(np.hypot(*(np.asarray(f[0]) - c.middle_xy)) < radius_m)
+
     def near(c: Candidate) -> list[tuple]:
-        return [f for f in failures if np.hypot(*(np.asarray(f[0]) - c.middle_xy)) < MEMORY_RADIUS_M]
+        return [f for f in failures if at(f, c)]
 
     def failed_near(c: Candidate) -> list[tuple[str, float]]:
         return [(f[1], f[2]) for f in near(c)]
@@ -285,9 +312,10 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
         if any(np.hypot(*(np.asarray(xy) - cand.middle_xy)) < MEMORY_RADIUS_M for xy in exclude):
             skipped.append(f"{where}: no room for it in the place area")
             continue
-        tries_here = sum(1 for f in near(cand) if f[3])
-        if tries_here >= MAX_TRIES_PER_OBJECT:
-            skipped.append(f"{where}: failed {tries_here} times here, left where it lies")
+        tries = sum(1 for f in failures
+                    if f[3] and (at(f, cand) or (same_look(f[4], cand.look) and at(f, cand, LOOK_RADIUS_M))))
+        if tries >= MAX_TRIES_PER_OBJECT:
+            skipped.append(f"{where}: failed {tries} times (here, or nearby with its look), left where it lies")
             continue
         rest = [c.cloud for c in cands if c is not cand]
         others = np.vstack(rest) if rest else np.zeros((0, 3))

@@ -101,7 +101,7 @@ class _State:
     """What the loop remembers between attempts."""
 
     area: PlaceArea
-    failures: list = field(default_factory=list)     # (middle_xy, tool, turn_deg, moved) of each failure
+    failures: list = field(default_factory=list)     # (middle_xy, tool, turn_deg, moved, look) of each failure
     no_room: list = field(default_factory=list)      # middles of objects no place area has room for, since the last attempt
     pictures: dict = field(default_factory=dict)
     unplanned: int = 0
@@ -190,7 +190,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z, gap)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
-            state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg, not attempt.unplanned))
+            state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg, not attempt.unplanned,
+                                   choice.candidate.look))
         if attempt.unplanned:
             say(f"passed over: {attempt.object} by {attempt.tool}: {attempt.failure_reason}")
             state.unplanned += 1
