@@ -69,14 +69,17 @@ class Candidate:
     look: np.ndarray | None = None
 
 
-LOOK_TOLERANCE = np.array([0.04, 0.04, 0.02, 0.015, 0.02])   # chromaticity r, g; long and short extent, top (m)
+# chromaticity r, g; long and short extent, top (m). The long extent is not compared: a pen half
+# hidden by a neighbour, or split in two by it, read 2.2-8.0 cm long in one run (its short extent
+# 1.0-1.1 cm, its top 1.1-1.2 cm, its colour within 0.01)
+LOOK_TOLERANCE = np.array([0.04, 0.04, np.inf, 0.015, 0.02])
 LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off the lift lands near; a twin further off is another)
 
 
 def looks(rgb: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> np.ndarray:
     """What a camera knows an object by when it is not where it was: its mean rg chromaticity
     (shading-free, as `colour_split`), its extents along its outline's long and short axes (5-95th
-    percentile of the cloud) and its top. A pen dropped after a failed lift lands a few cm away
+    percentile of the cloud; `same_look` compares the short one) and its top. A pen dropped after a failed lift lands a few cm away
     and was tried 4 times, each time "a new object" at its new place."""
     c = np.asarray(rgb, float)[mask]
     chroma = (c[:, :2] / (c.sum(axis=1, keepdims=True) + CHROMA_DARK)).mean(axis=0) if len(c) else np.zeros(2)
