@@ -28,7 +28,6 @@ class PlaceArea:
 
     def __init__(self, cell):
         self.centres = [np.asarray(c, float)[:2] for c in (cell.place.position_m, *cell.place.more_positions_m)]
-        self.centre = self.centres[0]
         # the grid reaches FINGER_MARGIN_M beyond the areas: the open fingers of an object set down
         # at an edge stand there, and must find nothing there either (`find_slot`'s clear_xy)
         half = np.asarray(HALF_SIZE_M) + FINGER_MARGIN_M
