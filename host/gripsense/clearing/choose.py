@@ -79,10 +79,12 @@ LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off th
 def looks(rgb: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> np.ndarray:
     """What a camera knows an object by when it is not where it was: its mean rg chromaticity
     (shading-free, as `colour_split`), its extents along its outline's long and short axes (5-95th
-    percentile of the cloud; `same_look` compares the short one) and its top. A pen dropped after a failed lift lands a few cm away
-    and was tried 4 times, each time "a new object" at its new place."""
-    c = np.asarray(rgb, float)[mask]
-    chroma = (c[:, :2] / (c.sum(axis=1, keepdims=True) + CHROMA_DARK)).mean(axis=0) if len(c) else np.zeros(2)
+    percentile of the cloud; `same_look` compares the short one) and its top. A pen dropped after a
+    failed lift lands a few cm away and was tried 4 times, each time "a new object" at its new place."""
+    chroma = np.full(2, np.nan)           # no colour seen: its look never matches another's
+    if rgb is not None and int(np.count_nonzero(mask)):
+        c = np.asarray(rgb, float)[mask]
+        chroma = (c[:, :2] / (c.sum(axis=1, keepdims=True) + CHROMA_DARK)).mean(axis=0)
     xy = cloud[:, :2] - cloud[:, :2].mean(axis=0)
     axes = np.linalg.svd(xy, full_matrices=False)[2] if len(xy) >= 2 else np.eye(2)
     spread = [float(np.subtract(*np.percentile(xy @ a, [95, 5]))) for a in axes]
