@@ -24,7 +24,7 @@ from gripsense.clearing.scene import ClutterScene
 from gripsense.clearing.timing import TimedProgress, stage_times
 from gripsense.errors import GripsenseError, HardwareError, InputError
 from gripsense.pipeline.gripper import jaw_opening_m, servo_model
-from gripsense.pipeline.pick import PickOptions, _execute, _go_initial
+from gripsense.pipeline.pick import PickOptions, _execute, _go_initial, object_top_z_m
 from gripsense.pipeline.result import PickResult
 from gripsense.pipeline.stages import Progress
 
@@ -247,7 +247,7 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
     from gripsense.motion.planner import PlanError, plan_pick
     p = choice.perception
     refused: list[np.ndarray] = []
-    top = float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None    # as pipeline.pick._execute
+    top = object_top_z_m(p)
 
     def free(s) -> bool:
         return (all(np.hypot(*(s - r)) > REFUSED_NEAR_M for r in refused)

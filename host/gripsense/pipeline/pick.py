@@ -276,6 +276,11 @@ def _recapture(rig, frame, mask, T_base_camera, progress, capture_number: int):
     return T_new, rig.camera(T_new).capture()
 
 
+def object_top_z_m(p: Perception) -> float | None:
+    """The target's top as the planner takes it (the jaws' retreat clears it): the 99.5th percentile of its cloud."""
+    return float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None
+
+
 def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0,
              jaw_gap_m: float | None = None):
     """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found).
@@ -290,7 +295,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     from gripsense.pipeline.gripper import GripperSession
     with timed(result.timings_s, "plan"):
         try:
-            top_z = float(np.percentile(p.cloud[:, 2], 99.5)) if len(p.cloud) else None
+            top_z = object_top_z_m(p)
             plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m, object_top_z_m=top_z,
                              object_base_z_m=object_base_z_m)
         except PlanError as exc:
@@ -334,7 +339,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         session.phase = "while closing the gripper"
         if preopen is not None:
             session.wait_open()           # the jaws narrowed while the arm came down: there by now
-        ok = session.close_until_contact(recentre=recentre if p.tool == "parallel" else None)
+        ok = session.close_until_contact(recentre=recentre)
         result.regrips = session.regrips
         hold(ok)
         progress("grasp: contact, holding" if ok else "grasp: closed without contact")
