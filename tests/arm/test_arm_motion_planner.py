@@ -238,3 +238,31 @@ def test_symmetry_rescues_a_grasp_the_joint_limits_refuse():
     assert any("turned 180 deg" in n for n in plan.notes)
     with pytest.raises(PlanError):
         plan_pick(grasp, "parallel", cell, use_symmetry=False)
+
+
+def test_a_waypoint_out_of_reach_is_lowered_towards_the_pregrasp_and_no_lower():
+    """Bench scene 2's box: a cup grasp tilted 21 deg at the clearing pick area's far edge; the
+    arm does not reach the cell's 25 cm waypoint over it, but 23 cm, above the pre-grasp, it does."""
+    from scipy.spatial.transform import Rotation
+    from gripsense.arm import kinematics
+    from gripsense.clearing.rig import attempt_cell
+    from gripsense.clearing.scene import clearing_cell_path
+    cell = attempt_cell(load_cell(clearing_cell_path()), (0.15, 0.25, 0.0))
+    grasp = Pose(np.array([0.34, -0.03, 0.08]), Rotation.from_euler("xyz", [176.29, -21.14, -136.40], degrees=True))
+    tcp = cell.tool("vacuum").tcp_pose()
+    high = Pose(np.array([0.34, -0.03, cell.motion.waypoint_height_m]), grasp.rotation)
+    pregrasp = grasp.translated(-grasp.axis(2) * cell.motion.pregrasp_offset_m)
+    with pytest.raises(kinematics.UnreachableError):
+        kinematics.inverse_kinematics(Pose(np.r_[pregrasp.position_m[:2], cell.motion.waypoint_height_m], grasp.rotation),
+                                      tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
+    plan = plan_pick(grasp, "vacuum", cell, place_position_m=(0.15, 0.25, 0.0), object_top_z_m=0.08)
+    steps = {s.name: s for s in plan.steps}
+    assert pregrasp.position_m[2] <= steps["waypoint"].pose.position_m[2] < high.position_m[2]
+    assert np.allclose(steps["waypoint"].pose.position_m[:2], steps["pre-grasp"].pose.position_m[:2])
+    assert any("waypoint lowered" in n for n in plan.notes)
+    # a grasp the arm reaches the cell's waypoint over keeps it
+    near = plan_pick(Pose(np.array([0.25, 0.0, 0.08]), grasp.rotation), "vacuum", cell,
+                     place_position_m=(0.15, 0.25, 0.0), object_top_z_m=0.08)
+    assert next(s for s in near.steps if s.name == "waypoint").pose.position_m[2] == pytest.approx(
+        cell.motion.waypoint_height_m)
+    assert not any("waypoint lowered" in n for n in near.notes)

@@ -4,7 +4,8 @@ Rules (issue 16): the candidates are the depth segmenter's objects in the pick a
 order of (failed attempts near it, fewest first; its top, highest first). For each, the tools in
 the paper's order (`pipeline.perceive`: the cup where a flat face takes it, else the jaws); the
 jaws only where both fingers, open, descending to the grasp and closing, sweep no point of the
-scene cloud that is not the target's (`jaws_blocked`); the cup only where a face allows it. An
+scene cloud that is not the target's (`jaws_blocked`), and not where the pads would stop above
+its middle (`pads_above_middle`: a pen); the cup only where a face allows it. An
 option that failed before at the same place (within MEMORY_RADIUS_M) is not tried again: the
 next try differs (the other tool, or another object first); after MAX_TRIES_PER_OBJECT failed
 tries an object is left. When no object is free, the least obstructed jaw grasp is tried, and only
@@ -279,6 +280,21 @@ def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_ya
     return out
 
 
+def pads_above_middle(p: Perception, cand: Candidate, jaw) -> bool:
+    """Do the pads stop above the target's middle height because the finger tips must stay off the
+    table (`grasp.position`'s "tips_above_table")? The pads, 44 mm tall, reach no lower than 6 mm
+    above the table; a pen lying there (8-15 mm across) meets them with its upper part only, and
+    squeezed above its widest line it squirts out under them: in issue 16's trial runs every such
+    jaw grasp of a pen failed (5 of 5, "never left the table"), each a push into its neighbours.
+    The camera cannot tell a round section from a square one at 1 cm, so any object this low is
+    left to the cup; the family's boxes and cubes are all 2 cm or more on their lowest side."""
+    if "tips_above_table" not in p.grasp_info.get("adjustments", ()):
+        return False
+    down = max(-float(p.grasp.axis(2)[2]), 0.0)          # how much of the approach points down
+    pads_low_z = float(p.grasp.position_m[2]) - down * jaw.pad_height_m / 2
+    return pads_low_z > cand.top_z_m / 2
+
+
 def _with_grasp(p: Perception, grasp, deg: float, width: float) -> Perception:
     from dataclasses import replace
     info = dict(p.grasp_info, position_m=grasp.position_m.tolist(), quaternion_wxyz=grasp.quaternion_wxyz().tolist(),
@@ -336,6 +352,10 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
                     skipped.append(f"{where}: the cup failed there before")
                     continue
                 return Choice(cand, p, p.tool, 0.0, skipped)
+            if pads_above_middle(p, cand, jaw):
+                skipped.append(f"{where}: the pads would stop above its middle (the finger tips stay off the table): "
+                               "too low for the jaws")
+                continue
             tries = jaw_tries(p, cand, others, jaw, [d for t, d in tried if t == "parallel"], pick_area, narrow)
             # of the free turns the least slid into the pick area, then the narrowest (the jaws across
             # a box's faces, not its corners), then the nearest

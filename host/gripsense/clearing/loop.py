@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from gripsense.clearing import choose as ch
-from gripsense.clearing.place import PlaceArea, fingers_outline, outline, seen_above_table, support_height_m, support_ring
+from gripsense.clearing.place import (PlaceArea, fingers_outline, outline, seen_above_table, support_height_m,
+                                      support_ring, turned_about)
 from gripsense.clearing.rig import ClearingRig, grasp_area
 from gripsense.clearing.scene import ClutterScene
 from gripsense.clearing.timing import TimedProgress, stage_times
@@ -179,15 +180,17 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             return
         k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
         gap = jaw_gap_m(choice, cell) if narrow else None
-        own, fingers = _footprint(choice, cell, gap)
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
         carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
-        slot = _plannable_slot(state.area, choice, own, fingers, seen_above_table(frame, T), base_z, carry_z, cell, say)
-        if slot is None:
+        found = _turned_slot(state.area, choice, gap, seen_above_table(frame, T), base_z, carry_z, cell, say)
+        if found is None:
             state.no_room.append(choice.candidate.middle_xy)
-            say(f"passed over: {rig.scene.objects[k].name}: no room for it in a place area the arm can carry it to")
+            say(f"passed over: {rig.scene.objects[k].name}: no room for it in a place area the arm can carry it to, "
+                f"at any turn of {', '.join(f'{t:g}' for t in PLACE_TURNS_DEG)} deg")
             continue
-        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z, gap)
+        slot, turn = found
+        attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z, gap,
+                           turn)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg, not attempt.unplanned,
@@ -237,8 +240,31 @@ PLACE_STEPS = ("transfer", "place", "retreat", "initial")   # plan steps a slot 
 REFUSED_NEAR_M = 0.03        # slots this near one the planner refused are passed over too (the same line's trouble)
 
 
-def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base_z: float, carry_z: float, cell, say):
-    """The first free slot the arm reaches (`slot_reachable`) and the planner plans the carry to;
+# Turns about the vertical (deg) an object may be given in the carry so that it fits the place area,
+# tried in this order, each over every slot, only when the turns before fit nowhere: a long lying
+# bottle (up to 30 cm) fits the areas' 27 cm only along a diagonal (3 of 10 benchmark runs of issue
+# 16 ended with a bottle or a box that had no room as it lay). 30 deg apart: every heading is
+# within 15 deg of one (the jaws' 180 deg turn covers the rest).
+PLACE_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0)
+
+
+def _turned_slot(area: PlaceArea, choice: ch.Choice, gap_m, seen, base_z: float, carry_z: float, cell, say):
+    """(slot, turn) of the first turn of PLACE_TURNS_DEG with a plannable slot (`_plannable_slot`)
+    for the object turned so; None when no turn has one."""
+    for turn in PLACE_TURNS_DEG:
+        own, fingers = _footprint(choice, cell, gap_m, turn)
+        slot = _plannable_slot(area, choice, own, fingers, seen, base_z, carry_z, cell, say, turn)
+        if slot is not None:
+            if turn:
+                say(f"turned {turn:g} deg in the carry: no room for it as it lies")
+            return slot, turn
+    return None
+
+
+def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base_z: float, carry_z: float, cell, say,
+                    turn_deg: float = 0.0):
+    """The first free slot the arm reaches (`slot_reachable`) and the planner plans the carry to,
+    the object turned `turn_deg` in the carry (`own`, `fingers`: its footprint so turned);
     None when there is none within SLOT_PLANS refusals. A refusal at a place step (a singularity on
     the line to a slot the inverse kinematics reaches at both ends: bench scene 8's box by the cup)
     is the slot's fault, not the grasp's: it is not remembered as a failure of the object or tool,
@@ -251,7 +277,7 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
 
     def free(s) -> bool:
         return (all(np.hypot(*(s - r)) > REFUSED_NEAR_M for r in refused)
-                and slot_reachable(p, s, carry_z, base_z, cell))
+                and slot_reachable(p, s, carry_z, base_z, cell, turn_deg))
 
     for _ in range(SLOT_PLANS):
         slot = area.find_slot(own, seen=seen, clear_xy=fingers, reachable=free)
@@ -259,7 +285,7 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
             return None
         try:
             plan_pick(p.grasp, p.tool, attempt_cell(cell, (*slot, 0.0), carry_z), place_position_m=(*slot, 0.0),
-                      object_top_z_m=top, object_base_z_m=base_z)
+                      object_top_z_m=top, object_base_z_m=base_z, place_turn_deg=turn_deg)
         except PlanError as exc:
             if exc.pose not in PLACE_STEPS:
                 return slot
@@ -270,10 +296,10 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
     return None
 
 
-def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell) -> bool:
-    """Can the arm carry this grasp over `slot_xy` at `carry_z_m` and set it down there? Inverse
-    kinematics of the transfer and place poses, the grasp's orientation or turned as the planner
-    may turn it (180 deg for the jaws). The Lite 6 reaches 0.44 m from its base low down but
+def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg: float = 0.0) -> bool:
+    """Can the arm carry this grasp over `slot_xy` at `carry_z_m` and set it down there, turned
+    `turn_deg` about the vertical in the carry? Inverse kinematics of the transfer and place poses,
+    the grasp's orientation or turned as the planner may turn it (180 deg for the jaws). The Lite 6 reaches 0.44 m from its base low down but
     0.33-0.40 m at carry height: a slot beyond was refused by the planner after it was chosen, and
     chosen again at the next try (it was still the first free one)."""
     from scipy.spatial.transform import Rotation
@@ -285,7 +311,7 @@ def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell) -> bool:
     set_down_z = grasp_z - base_z_m + cell.place.release_clearance_m
     transfer_z = max(carry_z_m, grasp_z + cell.motion.lift_height_m, set_down_z + cell.motion.lift_height_m)   # as plan_pick
     for turn in (0.0, 180.0):
-        rot = p.grasp.rotation * Rotation.from_euler("z", turn, degrees=True)
+        rot = Rotation.from_euler("z", turn_deg, degrees=True) * p.grasp.rotation * Rotation.from_euler("z", turn, degrees=True)
         try:
             for z in (transfer_z, set_down_z):
                 kinematics.inverse_kinematics(Pose(np.array([slot_xy[0], slot_xy[1], z]), rot), tcp,
@@ -304,13 +330,18 @@ def jaw_gap_m(choice: ch.Choice, cell) -> float | None:
     return jaw_opening_m(p.grasp_info["closing_width_m"], cell.gripper.jaw())
 
 
-def _footprint(choice: ch.Choice, cell, gap_m: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+def _footprint(choice: ch.Choice, cell, gap_m: float | None = None,
+               turn_deg: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
     """What the set-down needs free at the slot, relative to the grasp: the object's outline
     (dilated), and for the jaws the open fingers (open to `gap_m`, None: fully), which come down
-    beside it and open there."""
+    beside it and open there; both turned `turn_deg` about the vertical, as the carry turns them."""
+    from gripsense.arm.pose import Pose
+    from scipy.spatial.transform import Rotation
     p = choice.perception
-    fingers = fingers_outline(p.grasp, cell.gripper.jaw(), gap_m) if p.tool == "parallel" else None
-    return outline(p.cloud, p.grasp.position_m), fingers
+    turn = Rotation.from_euler("z", turn_deg, degrees=True)
+    grasp = Pose(p.grasp.position_m, turn * p.grasp.rotation)
+    fingers = fingers_outline(grasp, cell.gripper.jaw(), gap_m) if p.tool == "parallel" else None
+    return outline(turned_about(p.cloud, p.grasp.position_m, turn_deg), p.grasp.position_m), fingers
 
 
 def _capture(rig, popts, say):
@@ -355,13 +386,16 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
 
 
 def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
-             base_z_m: float = 0.0, carry_z_m: float | None = None, gap_m: float | None = None) -> Attempt:
+             base_z_m: float = 0.0, carry_z_m: float | None = None, gap_m: float | None = None,
+             turn_deg: float = 0.0) -> Attempt:
     """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
     above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there; the
-    jaws open to `gap_m` (None: the board's own open angle)."""
+    jaws open to `gap_m` (None: the board's own open angle); turned `turn_deg` about the vertical
+    in the carry."""
     p = choice.perception
-    # carried without turning, its middle comes to rest as far from the slot (the TCP's) as it lay from the grasp
-    rest_xy = np.asarray(slot, float)[:2] + choice.candidate.middle_xy - p.grasp.position_m[:2]
+    # its middle comes to rest where it lay from the grasp, turned with it about the TCP's vertical
+    rest_xy = turned_about(choice.candidate.middle_xy, p.grasp.position_m, turn_deg) \
+        - p.grasp.position_m[:2] + np.asarray(slot, float)[:2]
     rig.begin_attempt(k, (float(slot[0]), float(slot[1]), 0.0), carry_z_m, rest_xy_m=rest_xy)
     obj = rig.scene.objects[k]
     result = PickResult(success=False, object=obj.name, seed=popts.seed)
@@ -371,7 +405,9 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     try:
         result.grasp_pose["support_height_m"] = round(base_z_m, 4)
         result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
-        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m, jaw_gap_m=gap_m)
+        result.grasp_pose["place_turn_deg"] = float(turn_deg)
+        _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m, jaw_gap_m=gap_m,
+                 place_turn_deg=turn_deg)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)
@@ -386,7 +422,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     if success and rig.on_table(k) is False:          # None on the bench: not seen
         success, result.failure_reason = False, "placed on top of another object (stacked)"
     if success:
-        area.take(outline(p.cloud, p.grasp.position_m, gap_m=0.0), slot)
+        area.take(outline(turned_about(p.cloud, p.grasp.position_m, turn_deg), p.grasp.position_m, gap_m=0.0), slot)
     if run_dir is not None:
         from gripsense.pipeline.report import write_run
         write_run(run_dir / f"attempt-{index + 1:02d}", result, p, progress, rig.session)

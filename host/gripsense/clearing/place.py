@@ -2,10 +2,12 @@
 
 The area is a CELL_M occupancy grid, HALF_SIZE_M round the cell's [place] position (and round each
 of its `more_positions_m`, filled after it), less what lies outside the workspace or beyond REACH_M
-from the arm's base. An object is carried without turning,
-so where it will stand is its seen outline (the cloud's x, y) moved by the grasp's move; it is
-dilated by GAP_M. The next slot is the grasp position nearest the area's corner by the arm's base
-and far from the pick area (corner packing) whose outline lies on free cells only; `take` marks it as used once the object is placed.
+from the arm's base. An object is carried without turning where it fits so (else turned about the
+vertical, `loop.PLACE_TURNS_DEG`), so where it will stand is its seen outline (the cloud's x, y)
+moved by the grasp's move (and turned about the grasp: `turned_about`); it is dilated by GAP_M.
+The next slot is the grasp position nearest the area's corner by the arm's base and far from the
+pick area (corner packing) whose outline lies on free cells only; `take` marks it as used once the
+object is placed.
 """
 
 from __future__ import annotations
@@ -149,6 +151,18 @@ def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
     disc = np.array([(a, b) for a in range(-r, r + 1) for b in range(-r, r + 1) if a * a + b * b <= r * r])
     grown = np.unique((rel[:, None, :] + disc[None, :, :]).reshape(-1, 2), axis=0)
     return grown * CELL_M
+
+
+def turned_about(points: np.ndarray, centre, turn_deg: float) -> np.ndarray:
+    """`points` (x, y[, z]) turned `turn_deg` about the vertical through `centre` (x, y)."""
+    pts = np.array(points, float, copy=True)
+    if turn_deg == 0.0 or len(pts) == 0:
+        return pts
+    c = np.asarray(centre, float)[:2]
+    a = np.radians(turn_deg)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    pts[..., :2] = (pts[..., :2] - c) @ R.T + c
+    return pts
 
 
 # What an object rests on, from the scene: what the camera sees just beyond the object's silhouette

@@ -178,7 +178,7 @@ def _check_joint_move(name: str, q_from: np.ndarray, q_to: np.ndarray, tcp: Pose
 
 def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
               object_base_z_m: float = 0.0, start_joints_rad=None, use_symmetry: bool = True,
-              object_top_z_m: float | None = None) -> PickPlan:
+              object_top_z_m: float | None = None, place_turn_deg: float = 0.0) -> PickPlan:
     """Plan a pick of an object grasped at `grasp` (TCP pose of `tool`, base frame) and its placing.
 
     With `use_symmetry`, a grasp that cannot be planned is retried turned about its approach
@@ -188,20 +188,26 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
     """
     turns = [0.0] if not use_symmetry else ([0.0, 90.0, 180.0, 270.0] if tool == "vacuum" else [0.0, 180.0])
     first_error = None
-    for turn in turns:
-        variant = grasp if turn == 0.0 else Pose(grasp.position_m, grasp.rotation * Rotation.from_euler("z", turn, degrees=True))
-        try:
-            plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad,
-                                   object_top_z_m)
-        except PlanError as exc:
-            first_error = first_error or exc
-            if exc.pose == "grasp" and ("pick area" in str(exc) or "not downwards" in str(exc)):
-                break  # the same for every turn about the approach axis
-            continue
-        if turn:
-            plan.notes.append(f"the grasp as given could not be planned ({first_error}); "
-                              f"planned turned {turn:.0f} deg about the approach axis, which the {tool} tool allows")
-        return plan
+    # the waypoint is lowered (`_reachable_waypoint`) only where no turn reaches it at the cell's height
+    for lower in (False, True):
+        at_waypoint = False
+        for turn in turns:
+            variant = grasp if turn == 0.0 else Pose(grasp.position_m, grasp.rotation * Rotation.from_euler("z", turn, degrees=True))
+            try:
+                plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad,
+                                       object_top_z_m, place_turn_deg, lower_waypoint=lower)
+            except PlanError as exc:
+                first_error = first_error or exc
+                at_waypoint |= exc.pose == "waypoint"
+                if exc.pose == "grasp" and ("pick area" in str(exc) or "not downwards" in str(exc)):
+                    raise first_error  # the same for every turn about the approach axis
+                continue
+            if turn:
+                plan.notes.append(f"the grasp as given could not be planned ({first_error}); "
+                                  f"planned turned {turn:.0f} deg about the approach axis, which the {tool} tool allows")
+            return plan
+        if not at_waypoint:
+            break
     raise first_error
 
 
@@ -233,9 +239,34 @@ def _reachable_retreat(place_pose: Pose, retreat_m: float, place_step, tcp, cell
         return checked
 
 
+WAYPOINT_STEP_M = 0.02
+
+
+def _reachable_waypoint(waypoint: Pose, pregrasp: Pose, tcp: Pose, cell: CellConfig, notes: list[str]) -> Pose:
+    """The waypoint at the cell's height, or lowered in WAYPOINT_STEP_M steps towards the pre-grasp
+    (no lower) where the arm does not reach it: a cup grasp tilted 21 deg at the clearing pick area's
+    far edge put the flange out of reach 26 cm up and was never tried (bench scene 2's box), though
+    the pre-grasp below it was reachable. Unchanged where nothing lower is reached either (the plan
+    then refuses the waypoint, as before)."""
+    top, low = float(waypoint.position_m[2]), float(pregrasp.position_m[2])
+    heights = [float(z) for z in np.arange(top, low, -WAYPOINT_STEP_M)] + [low]
+    for z in heights:
+        pose = Pose(np.array([waypoint.position_m[0], waypoint.position_m[1], z]), waypoint.rotation)
+        try:
+            kinematics.inverse_kinematics(pose, tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
+        except kinematics.UnreachableError:
+            continue
+        if z < top - 1e-9:
+            notes.append(f"waypoint lowered to {z * 1000:.0f} mm (the arm does not reach {top * 1000:.0f} mm above "
+                         "this grasp)")
+        return pose
+    return waypoint
+
+
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
                     object_base_z_m: float = 0.0, start_joints_rad=None,
-                    object_top_z_m: float | None = None) -> PickPlan:
+                    object_top_z_m: float | None = None, place_turn_deg: float = 0.0,
+                    lower_waypoint: bool = False) -> PickPlan:
     """Plan a pick of an object grasped exactly at `grasp` (TCP pose of `tool`, base frame).
 
     `grasp`: for the parallel jaw the TCP between the fingertips at the grasp; for the vacuum
@@ -243,9 +274,13 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     approach. `place_position_m` (default: [place] of the cell) is where the object's base
     goes; `object_base_z_m` is the height of the object's base now (the table: 0), so the
     object is set down at the same height above its base. The tool keeps the grasp
-    orientation from the waypoint to the retreat. `object_top_z_m` (the object's top as seen,
+    orientation from the waypoint to the lift; `place_turn_deg` turns it (and the object) about
+    the vertical through the TCP during the transfer (the clearing loop fits a long object into
+    the place area so; 0: carried without turning) and keeps that to the retreat. `object_top_z_m` (the object's top as seen,
     base frame): the jaws' retreat is long enough for their tips to clear it by
-    RETREAT_TOP_CLEARANCE_M. Raises PlanError naming the failing pose.
+    RETREAT_TOP_CLEARANCE_M. `lower_waypoint`: a waypoint the arm does not reach at the cell's
+    height is lowered towards the pre-grasp (`_reachable_waypoint`). Raises PlanError naming the
+    failing pose.
     """
     tool_cfg = cell.tool(tool)
     tcp = tool_cfg.tcp_pose()
@@ -264,14 +299,19 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
 
     place_xyz = np.asarray(cell.place.position_m if place_position_m is None else place_position_m, dtype=float)
     grasp_height = grasp.position_m[2] - object_base_z_m  # TCP height above the object's base
-    place_pose = Pose(place_xyz + [0.0, 0.0, grasp_height + cell.place.release_clearance_m], grasp.rotation)
+    # turned in the base frame (about the vertical), so the object keeps how it rests, only its heading changes
+    place_rotation = (Rotation.from_euler("z", place_turn_deg, degrees=True) * grasp.rotation if place_turn_deg
+                      else grasp.rotation)
+    place_pose = Pose(place_xyz + [0.0, 0.0, grasp_height + cell.place.release_clearance_m], place_rotation)
 
     pregrasp = grasp.translated(-approach * m.pregrasp_offset_m)
     waypoint = Pose(np.array([pregrasp.position_m[0], pregrasp.position_m[1],
                               max(m.waypoint_height_m, pregrasp.position_m[2])]), grasp.rotation)
+    if lower_waypoint:
+        waypoint = _reachable_waypoint(waypoint, pregrasp, tcp, cell, notes)
     lift = grasp.translated([0.0, 0.0, m.lift_height_m])
     carry_z = max(m.transfer_height_m, lift.position_m[2], place_pose.position_m[2] + m.lift_height_m)
-    transfer = Pose(np.array([place_pose.position_m[0], place_pose.position_m[1], carry_z]), grasp.rotation)
+    transfer = Pose(np.array([place_pose.position_m[0], place_pose.position_m[1], carry_z]), place_rotation)
     retreat_m = m.retreat_offset_m
     if tool == "parallel" and object_top_z_m is not None:
         # the top above the TCP at the place, reached along the approach's vertical component

@@ -1,0 +1,54 @@
+"""The jaws are not sent to a target so low that their pads stop above its middle (a pen lying on the table)."""
+
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from gripsense.arm.pose import Pose
+from gripsense.camera.synthetic import Placement
+from gripsense.clearing.choose import pads_above_middle
+from gripsense.clearing.loop import ClearOptions, run_clear
+from gripsense.clearing.scene import ClutterObject, ClutterScene, clearing_cell_path
+from gripsense.config.cell import load_cell
+from gripsense.family import draw_object
+
+
+def _jaw_option(z, adjustments=("tips_above_table",), tilt_deg=0.0):
+    grasp = Pose(np.array([0.25, 0.0, z]), Rotation.from_euler("x", 180.0 + tilt_deg, degrees=True))
+    return SimpleNamespace(grasp=grasp, grasp_info={"adjustments": list(adjustments)})
+
+
+def test_pads_held_above_a_low_objects_middle_by_the_table_are_refused_and_others_are_not():
+    jaw = load_cell(clearing_cell_path()).gripper.jaw()
+    tips_up = jaw.tip_clearance_m + jaw.tip_below_tcp_m          # the TCP's lowest: 28 mm
+    pen = SimpleNamespace(top_z_m=0.009)                           # 9 mm across, lying: middle 4.5 mm
+    thick = SimpleNamespace(top_z_m=0.015)                         # its middle 7.5 mm, the pads' edge 6 mm
+    assert pads_above_middle(_jaw_option(tips_up), pen, jaw)
+    assert not pads_above_middle(_jaw_option(tips_up), thick, jaw)
+    assert not pads_above_middle(_jaw_option(tips_up, adjustments=()), pen, jaw), \
+        "pads the position rule put where it wanted are not held up by the table"
+    assert not pads_above_middle(_jaw_option(tips_up, adjustments=("at_equator",)), pen, jaw)
+
+
+def _lying(spec, x, y, yaw):
+    T = Placement(spec, x, y, yaw, "lying").T_base_object
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
+    return ClutterObject(0, spec, "lying", tuple(T[:3, 3]), tuple(q))
+
+
+@pytest.mark.parametrize("mode", ["both", "jaw"])
+def test_a_thin_pen_alone_on_the_table_is_passed_over_not_pushed(mode, tmp_path):
+    """In issue 16's trial runs every jaw grasp of a thin pen failed (never left the table) and pushed it;
+    the cup's 3.4 cm circle fits on none. Nothing moves: the run says why and stops."""
+    pen = draw_object("pen", 3, radius_m=0.0045, height_m=0.14)
+    result = run_clear(ClutterScene(None, (_lying(pen, 0.25, 0.0, 0.4),)),
+                       ClearOptions(seed=1, mode=mode, max_attempts=2, quiet=True, cell=clearing_cell_path(),
+                                    run_dir=str(tmp_path)))
+    assert result.attempts == 0
+    assert result.stopped_because.startswith("none of the 1 objects left can be tried")
+    assert "too low for the jaws" in (tmp_path / "log.txt").read_text()
+    assert result.final[0]["where"] == "pick"
