@@ -248,7 +248,7 @@ def test_once_the_first_place_area_is_full_the_next_slot_is_in_the_second():
     from gripsense.clearing.scene import clearing_cell_path
     from gripsense.config.cell import load_cell
     cell = load_cell(clearing_cell_path())
-    assert cell.place.more_positions_m == ((0.22, -0.22, 0.0),)
+    assert cell.place.more_positions_m == ((0.15, -0.22, 0.0),)
     cube = _grid(-0.03, 0.03, -0.03, 0.03, 0.06)
     area, slots = PlaceArea(cell), []
     while (slot := area.find_slot(outline(cube, (0.0, 0.0)))) is not None:
@@ -334,7 +334,26 @@ def test_a_slot_whose_carry_the_planner_refuses_is_passed_over_and_not_held_agai
     assert second is not None and second[1] < 0
     plan_pick(grasp, "vacuum", attempt_cell(cell, (*second, 0.0), 0.2), place_position_m=(*second, 0.0), object_top_z_m=0.06)
     assert 1 <= len(lines) < SLOT_PLANS and all("passed over: pick plan" in line for line in lines), lines
-    area.used[:, ys < -0.26] = True                 # the one the planner took is gone too: refusals only
+    # refusals only: every cell used but those of the second area's slots whose carry the planner
+    # refuses (a band of them, where the line to the place crosses the wrist's singularity)
+    from gripsense.clearing.loop import PLACE_STEPS, slot_reachable
+    from gripsense.motion.planner import PlanError
+
+    def refused(s) -> bool:
+        if not slot_reachable(choice.perception, s, 0.2, 0.0, cell):
+            return False
+        try:
+            plan_pick(grasp, "vacuum", attempt_cell(cell, (*s, 0.0), 0.2), place_position_m=(*s, 0.0),
+                      object_top_z_m=0.06)
+        except PlanError as exc:
+            return exc.pose in PLACE_STEPS
+        return False
+    band = [np.array(s) for s in ((0.12, -0.18), (0.18, -0.18), (0.24, -0.18), (0.15, -0.24), (0.21, -0.24),
+                                  (0.27, -0.24))]
+    assert all(refused(s) for s in band)
+    area.used[:] = True
+    for s in band:
+        area.used[area._cells(own, s)] = False
     lines.clear()
     assert _plannable_slot(area, choice, own, None, None, 0.0, 0.2, cell, lines.append) is None
     assert len(lines) == SLOT_PLANS, lines

@@ -306,6 +306,7 @@ def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg
 
     from gripsense.arm import kinematics
     from gripsense.arm.pose import Pose
+    from gripsense.arm.safety import pose_violation
     tcp = cell.tool(p.tool).tcp_pose()
     grasp_z = float(p.grasp.position_m[2])
     set_down_z = grasp_z - base_z_m + cell.place.release_clearance_m
@@ -314,8 +315,12 @@ def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg
         rot = Rotation.from_euler("z", turn_deg, degrees=True) * p.grasp.rotation * Rotation.from_euler("z", turn, degrees=True)
         try:
             for z in (transfer_z, set_down_z):
-                kinematics.inverse_kinematics(Pose(np.array([slot_xy[0], slot_xy[1], z]), rot), tcp,
-                                              seed_rad=np.radians(cell.arm.initial_joints_deg))
+                pose = Pose(np.array([slot_xy[0], slot_xy[1], z]), rot)
+                # the flange inside [workspace] too: a tilted grasp's flange stands off the TCP, and by the
+                # base's side (x 0) the planner refused such slots one by one, spending SLOT_PLANS
+                if pose_violation(pose, pose @ tcp.inverse(), cell.workspace):
+                    raise kinematics.UnreachableError("outside the workspace")
+                kinematics.inverse_kinematics(pose, tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
         except kinematics.UnreachableError:
             continue
         return True

@@ -1,8 +1,8 @@
 """The place area: objects set down side by side round the cell's place position(s), packed, never stacked.
 
 The area is a CELL_M occupancy grid, HALF_SIZE_M round the cell's [place] position (and round each
-of its `more_positions_m`, filled after it), less what lies outside the workspace or beyond REACH_M
-from the arm's base. An object is carried without turning where it fits so (else turned about the
+of its `more_positions_m`, filled after it), less what lies outside the workspace, beyond REACH_M
+or within MIN_REACH_M of the arm's base axis. An object is carried without turning where it fits so (else turned about the
 vertical, `loop.PLACE_TURNS_DEG`), so where it will stand is its seen outline (the cloud's x, y)
 moved by the grasp's move (and turned about the grasp: `turned_about`); it is dilated by GAP_M.
 The next slot is the grasp position nearest the area's corner by the arm's base and far from the
@@ -14,13 +14,16 @@ from __future__ import annotations
 
 import numpy as np
 
-HALF_SIZE_M = (0.15, 0.12)    # the place area round the cell's [place] position: x 0.10-0.40, y 0.10-0.34 m
-                              # on the example cell, beside the pick area (assumption: room for 8 objects)
+HALF_SIZE_M = (0.15, 0.12)    # the place area round the cell's [place] position: x 0.0-0.30, y 0.10-0.34 m
+                              # on the clearing cell (x 0.10-0.40 on the example cell), beside the pick area
+                              # (assumption: room for 8 objects)
 CELL_M = 0.005
 SLOT_STEP_M = 0.01
 GAP_M = 0.01
 KEEP_OFF_PICK_M = 0.03       # nothing is placed this close to the pick area (nor counted as placed there)
 REACH_M = 0.42                # the Lite 6 reaches 440 mm from its base axis
+MIN_REACH_M = 0.15            # nothing is placed nearer its base axis: the base (13 cm across) and the folded
+                              # arm over it (assumption: 8 cm beyond the base's edge for the tool and fingers)
 FINGER_MARGIN_M = 0.07        # the open fingers' reach beyond an object at the area's edge (5 cm + the finger)
 
 
@@ -45,7 +48,8 @@ class PlaceArea:
         for c in self.centres:
             inside |= (np.abs(X - c[0]) <= HALF_SIZE_M[0] + 1e-9) & (np.abs(Y - c[1]) <= HALF_SIZE_M[1] + 1e-9)
         self.usable = (inside & (X >= ws.x_m[0]) & (X <= ws.x_m[1]) & (Y >= ws.y_m[0]) & (Y <= ws.y_m[1])
-                       & (np.hypot(X, Y) <= REACH_M) & ~self._near_pick(X, Y, KEEP_OFF_PICK_M))
+                       & (np.hypot(X, Y) <= REACH_M) & (np.hypot(X, Y) >= MIN_REACH_M)
+                       & ~self._near_pick(X, Y, KEEP_OFF_PICK_M))
         self.used = np.zeros_like(self.usable)
         self.off_pick = ~self._near_pick(X, Y, 0.0)      # the fingers may stand anywhere but over the pick area
         step = np.arange(-HALF_SIZE_M[0], HALF_SIZE_M[0] + 1e-9, SLOT_STEP_M)

@@ -246,21 +246,31 @@ def _reachable_waypoint(waypoint: Pose, pregrasp: Pose, tcp: Pose, cell: CellCon
     """The waypoint at the cell's height, or lowered in WAYPOINT_STEP_M steps towards the pre-grasp
     (no lower) where the arm does not reach it: a cup grasp tilted 21 deg at the clearing pick area's
     far edge put the flange out of reach 26 cm up and was never tried (bench scene 2's box), though
-    the pre-grasp below it was reachable. Unchanged where nothing lower is reached either (the plan
+    the pre-grasp below it was reachable. A lowered waypoint goes one step below the first height
+    the arm reaches: at that height the world's arm, with the bench's TCP and calibration errors,
+    found the line's end out of reach. Unchanged where nothing lower is reached either (the plan
     then refuses the waypoint, as before)."""
     top, low = float(waypoint.position_m[2]), float(pregrasp.position_m[2])
     heights = [float(z) for z in np.arange(top, low, -WAYPOINT_STEP_M)] + [low]
-    for z in heights:
-        pose = Pose(np.array([waypoint.position_m[0], waypoint.position_m[1], z]), waypoint.rotation)
+
+    def at(z):
+        return Pose(np.array([waypoint.position_m[0], waypoint.position_m[1], z]), waypoint.rotation)
+
+    def reached(z) -> bool:
         try:
-            kinematics.inverse_kinematics(pose, tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
+            kinematics.inverse_kinematics(at(z), tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
         except kinematics.UnreachableError:
-            continue
-        if z < top - 1e-9:
-            notes.append(f"waypoint lowered to {z * 1000:.0f} mm (the arm does not reach {top * 1000:.0f} mm above "
-                         "this grasp)")
-        return pose
-    return waypoint
+            return False
+        return True
+
+    first = next((i for i, z in enumerate(heights) if reached(z)), None)
+    if first is None or first == 0:
+        return waypoint
+    if first + 1 < len(heights) and reached(heights[first + 1]):
+        first += 1
+    z = heights[first]
+    notes.append(f"waypoint lowered to {z * 1000:.0f} mm (the arm does not reach {top * 1000:.0f} mm above this grasp)")
+    return at(z)
 
 
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
