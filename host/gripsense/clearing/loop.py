@@ -241,10 +241,10 @@ REFUSED_NEAR_M = 0.03        # slots this near one the planner refused are passe
 
 
 # Turns about the vertical (deg) an object may be given in the carry so that it fits the place area,
-# tried in this order, each over every slot, only when the turns before fit nowhere: a long lying
-# bottle (up to 30 cm) fits the areas' 27 cm only along a diagonal (3 of 10 benchmark runs of issue
-# 16 ended with a bottle or a box that had no room as it lay). 30 deg apart: every heading is
-# within 15 deg of one (the jaws' 180 deg turn covers the rest).
+# tried in this order, each over every slot, only when the turns before fit nowhere: a lying bottle
+# (up to 30 cm) or a long box fits the areas (27 x 20 cm before the reach cuts them) only along a
+# diagonal (3 of 10 benchmark runs of issue 16 ended with one that had no room as it lay). 30 deg
+# apart: every heading is within 15 deg of one (the jaws' 180 deg turn covers the rest).
 PLACE_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0)
 
 
@@ -298,10 +298,11 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
 
 def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg: float = 0.0) -> bool:
     """Can the arm carry this grasp over `slot_xy` at `carry_z_m` and set it down there, turned
-    `turn_deg` about the vertical in the carry? Inverse kinematics of the transfer and place poses,
-    the grasp's orientation or turned as the planner may turn it (180 deg for the jaws). The Lite 6 reaches 0.44 m from its base low down but
-    0.33-0.40 m at carry height: a slot beyond was refused by the planner after it was chosen, and
-    chosen again at the next try (it was still the first free one)."""
+    `turn_deg` about the vertical in the carry? Inverse kinematics of the transfer and place poses
+    (the TCP and flange inside [workspace]), the grasp's orientation or turned as the planner may
+    turn it (180 deg for the jaws). The Lite 6 reaches 0.44 m from its base low down but 0.33-0.40 m
+    at carry height: a slot beyond was refused by the planner after it was chosen, and chosen again
+    at the next try (it was still the first free one)."""
     from scipy.spatial.transform import Rotation
 
     from gripsense.arm import kinematics
