@@ -126,6 +126,22 @@ def _jacobian(joints_rad: np.ndarray, tcp_offset: np.ndarray) -> np.ndarray:
 _ROTATION_WEIGHT_M = 0.1
 
 
+# The wrist centre (frame 5's origin, where joints 5 and 6 meet) lies LITE6_MDH[5] d before the
+# flange along its z; from joint 2's axis (frame 2's origin, d1 above the base) it is at most the
+# upper arm (a3) plus the forearm (a4, d4 of joint 4) away, whatever the joints.
+_WRIST_BEFORE_FLANGE_M = float(LITE6_MDH[5, 1])
+_SHOULDER = np.array([0.0, 0.0, float(LITE6_MDH[0, 1])])
+_ARM_REACH_M = float(LITE6_MDH[2, 3] + np.hypot(LITE6_MDH[3, 3], LITE6_MDH[3, 1]))
+_REACH_SLACK_M = 0.001
+
+
+def _beyond_reach_m(target: Pose, tcp: Pose) -> float:
+    """How far (m) the wrist centre for TCP pose `target` lies beyond the arm's reach (<= 0: maybe reachable)."""
+    flange = target @ tcp.inverse()
+    wrist = flange.position_m - _WRIST_BEFORE_FLANGE_M * flange.axis(2)
+    return float(np.linalg.norm(wrist - _SHOULDER) - _ARM_REACH_M - _REACH_SLACK_M)
+
+
 def inverse_kinematics(target: Pose, tcp: Pose | None = None, seed_rad=None,
                        position_tol_m: float = 1e-5, rotation_tol_rad: float = 1e-4,
                        extra_seeds: int = 12, rng_seed: int = 0) -> IKResult:
@@ -141,6 +157,12 @@ def inverse_kinematics(target: Pose, tcp: Pose | None = None, seed_rad=None,
     tcp_rot = tcp.rotation
     flange_target_rot = target.rotation * tcp_rot.inv()
     target_pos = target.position_m
+    beyond = _beyond_reach_m(target, tcp)
+    if beyond > 0.0:
+        # certainly out of reach: the 49 least-squares starts below would take most of a second to say so
+        # (the clearing loop asks this of every free slot of a place area)
+        raise UnreachableError(f"pose {target!r} is out of the Lite 6's reach: its wrist is {beyond * 1000:.1f} mm "
+                               "beyond what the upper arm and forearm reach; move the target closer")
     lo, hi = LITE6_JOINT_LIMITS_RAD[:, 0], LITE6_JOINT_LIMITS_RAD[:, 1]
 
     def residual(q):

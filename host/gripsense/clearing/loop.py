@@ -274,10 +274,15 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
     p = choice.perception
     refused: list[np.ndarray] = []
     top = object_top_z_m(p)
+    reached: dict[tuple, bool] = {}      # each slot's inverse kinematics once, not once per refusal
 
     def free(s) -> bool:
-        return (all(np.hypot(*(s - r)) > REFUSED_NEAR_M for r in refused)
-                and slot_reachable(p, s, carry_z, base_z, cell, turn_deg))
+        if not all(np.hypot(*(s - r)) > REFUSED_NEAR_M for r in refused):
+            return False
+        key = (round(float(s[0]), 4), round(float(s[1]), 4))
+        if key not in reached:
+            reached[key] = slot_reachable(p, s, carry_z, base_z, cell, turn_deg)
+        return reached[key]
 
     for _ in range(SLOT_PLANS):
         slot = area.find_slot(own, seen=seen, clear_xy=fingers, reachable=free)
@@ -294,6 +299,13 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
             continue
         return slot
     return None
+
+
+# Extra starts of the inverse kinematics per slot pose (the planner's own: 12, then 36 more): a
+# pose out of reach within the joint limits ran all 49, most of a second, for each free slot of the
+# areas at each turn, and one benchmark scene's choice took over 20 minutes of wall time. A slot
+# this misses is passed over, never planned unreachable.
+SLOT_IK_SEEDS = 3
 
 
 def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg: float = 0.0) -> bool:
@@ -321,7 +333,8 @@ def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg
                 # base's side (x 0) the planner refused such slots one by one, spending SLOT_PLANS
                 if pose_violation(pose, pose @ tcp.inverse(), cell.workspace):
                     raise kinematics.UnreachableError("outside the workspace")
-                kinematics.inverse_kinematics(pose, tcp, seed_rad=np.radians(cell.arm.initial_joints_deg))
+                kinematics.inverse_kinematics(pose, tcp, seed_rad=np.radians(cell.arm.initial_joints_deg),
+                                              extra_seeds=SLOT_IK_SEEDS)
         except kinematics.UnreachableError:
             continue
         return True

@@ -2,9 +2,10 @@
 
 The area is a CELL_M occupancy grid, HALF_SIZE_M round the cell's [place] position (and round each
 of its `more_positions_m`, filled after it), less what lies outside the workspace, beyond REACH_M
-or within MIN_REACH_M of the arm's base axis. An object is carried without turning where it fits so (else turned about the
-vertical, `loop.PLACE_TURNS_DEG`), so where it will stand is its seen outline (the cloud's x, y)
-moved by the grasp's move (and turned about the grasp: `turned_about`); it is dilated by GAP_M.
+or within MIN_REACH_M of the arm's base axis. An object is carried without turning where it fits
+so (else turned about the vertical, `loop.PLACE_TURNS_DEG`), so where it will stand is its seen
+outline (the cloud's x, y) moved by the grasp's move (and turned about the grasp: `turned_about`);
+it is dilated by GAP_M.
 The next slot is the grasp position nearest the area's corner by the arm's base and far from the
 pick area (corner packing) whose outline lies on free cells only; `take` marks it as used once the
 object is placed.
