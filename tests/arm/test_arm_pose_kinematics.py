@@ -120,3 +120,20 @@ def test_joint_limit_violations_named():
     q = np.radians([0, 160, 0, 0, 130, 0])
     bad = kinematics.joint_limit_violations(q)
     assert any(b.startswith("J2 160.0") for b in bad) and any(b.startswith("J5 130.0") for b in bad)
+
+
+def test_a_wrist_beyond_the_arms_reach_is_refused_at_once_and_no_reachable_pose_is():
+    """The clearing loop asks the inverse kinematics of every free place slot; a pose whose wrist
+    lies beyond the upper arm and forearm is refused before the 49 least-squares starts."""
+    from scipy.spatial.transform import Rotation
+    from gripsense.arm import kinematics as k
+    from gripsense.arm.pose import Pose
+    tcp = Pose(np.array([0.0, 0.0, 0.175]), Rotation.identity())
+    far = Pose(np.array([0.62, 0.0, 0.2]), Rotation.from_euler("x", 180.0, degrees=True))
+    assert k._beyond_reach_m(far, tcp) > 0.0
+    with pytest.raises(k.UnreachableError, match="out of the Lite 6's reach"):
+        k.inverse_kinematics(far, tcp)
+    rng = np.random.default_rng(3)
+    for _ in range(2000):              # every pose the arm reaches is inside the bound
+        q = rng.uniform(k.LITE6_JOINT_LIMITS_RAD[:, 0], k.LITE6_JOINT_LIMITS_RAD[:, 1])
+        assert k._beyond_reach_m(k.forward_kinematics(q, tcp), tcp) <= 0.0
