@@ -303,9 +303,11 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
 
 # Extra starts of the inverse kinematics per slot pose (the planner's own: 12, then 36 more): a
 # pose out of reach within the joint limits ran all 49, most of a second, for each free slot of the
-# areas at each turn, and one benchmark scene's choice took over 20 minutes of wall time. A slot
-# this misses is passed over, never planned unreachable.
-SLOT_IK_SEEDS = 3
+# areas at each turn, and one benchmark scene's choice took over 20 minutes of wall time. From the
+# initial joints alone, over 275 slots for each of three grasps (down, tilted jaws, a tilted cup)
+# at two turns, the same slots were reached as with all 49 starts, in an eighth of the time; a slot
+# this would miss is passed over, never planned unreachable.
+SLOT_IK_SEEDS = 0
 
 
 def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg: float = 0.0) -> bool:
