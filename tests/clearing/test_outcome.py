@@ -232,11 +232,11 @@ def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left()
     from gripsense.config.cell import load_cell
     cell = load_cell(None)
     p = SimpleNamespace(grasp=SimpleNamespace(position_m=np.array([0.31, -0.087, 0.108])), tool="parallel")
-    pile = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.145))
-    low = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.02))
+    pile = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.145), top_z_m=0.145)
+    low = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.02), top_z_m=0.02)
     assert carry_height_m(SimpleNamespace(perception=p), [pile], 0.0, cell) == pytest.approx(0.145 + 0.108 + CARRY_CLEARANCE_M)
     assert carry_height_m(SimpleNamespace(perception=p), [low], 0.0, cell) == cell.motion.transfer_height_m
-    tower = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.40))
+    tower = SimpleNamespace(cloud=_grid(0.28, 0.31, 0.03, 0.09, 0.40), top_z_m=0.40)
     ceiling = cell.workspace.z_m[1] - 0.175 - 0.02                     # the flange stays in the workspace
     assert carry_height_m(SimpleNamespace(perception=p), [tower], 0.0, cell) == pytest.approx(ceiling)
 

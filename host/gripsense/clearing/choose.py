@@ -84,12 +84,16 @@ def looks(rgb: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> np.ndarray:
     failed lift lands a few cm away and was tried 4 times, each time "a new object" at its new place."""
     chroma = np.full(2, np.nan)           # no colour seen: its look never matches another's
     if rgb is not None and int(np.count_nonzero(mask)):
-        c = np.asarray(rgb, float)[mask]
-        chroma = (c[:, :2] / (c.sum(axis=1, keepdims=True) + CHROMA_DARK)).mean(axis=0)
+        chroma = chromaticity(np.asarray(rgb, float)[mask]).mean(axis=0)
     xy = cloud[:, :2] - cloud[:, :2].mean(axis=0)
     axes = np.linalg.svd(xy, full_matrices=False)[2] if len(xy) >= 2 else np.eye(2)
     spread = [float(np.subtract(*np.percentile(xy @ a, [95, 5]))) for a in axes]
     return np.array([*chroma, max(spread), min(spread), float(np.percentile(cloud[:, 2], 99.5))])
+
+
+def chromaticity(rgb: np.ndarray) -> np.ndarray:
+    """rg chromaticity (r, g over r + g + b + CHROMA_DARK) of pixels (..., 3), in their own dtype."""
+    return rgb[..., :2] / (rgb.sum(axis=-1, keepdims=True) + CHROMA_DARK)
 
 
 def same_look(a, b) -> bool:
@@ -112,7 +116,7 @@ def colour_split(rgb: np.ndarray, labels: np.ndarray, count: int) -> list[np.nda
     (a factor on all three) leaves alone, so a box's lit top and shaded side stay one object."""
     import cv2
     c = np.asarray(rgb, np.float32)
-    ab = (c[..., :2] / (c.sum(axis=2, keepdims=True) + CHROMA_DARK)).astype(np.float32)
+    ab = chromaticity(c).astype(np.float32)
     ab = cv2.GaussianBlur(ab, (5, 5), 0)
     grad = sum(cv2.Sobel(ab[..., c], cv2.CV_32F, dx, 1 - dx, ksize=3) ** 2 for c in (0, 1) for dx in (0, 1))
     edge = np.sqrt(grad) > CHROMA_EDGE
@@ -316,11 +320,11 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
     MAX_TRIES_PER_OBJECT tries, which count failures at its place or of its look, `same_look`); `exclude`: middles of objects not to try at all (no room for them
     in the place area); `narrow`: the jaws open only to the target's width and the clearance
     (`loop.jaw_gap_m`), else fully."""
-    def at(f: tuple, c: Candidate, radius_m: float = MEMORY_RADIUS_M) -> bool:
-        return bool(np.hypot(*(np.asarray(f[0]) - c.middle_xy)) < radius_m)
+    def within(xy, c: Candidate, radius_m: float = MEMORY_RADIUS_M) -> bool:
+        return bool(np.hypot(*(np.asarray(xy) - c.middle_xy)) < radius_m)
 
     def near(c: Candidate) -> list[tuple]:
-        return [f for f in failures if at(f, c)]
+        return [f for f in failures if within(f[0], c)]
 
     def failed_near(c: Candidate) -> list[tuple[str, float]]:
         return [(f[1], f[2]) for f in near(c)]
@@ -330,11 +334,11 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
     for cand in sorted(cands, key=lambda c: (len(failed_near(c)), -c.top_z_m)):
         tried = failed_near(cand)
         where = f"object at ({cand.middle_xy[0]:.3f}, {cand.middle_xy[1]:.3f})"
-        if any(np.hypot(*(np.asarray(xy) - cand.middle_xy)) < MEMORY_RADIUS_M for xy in exclude):
+        if any(within(xy, cand) for xy in exclude):
             skipped.append(f"{where}: no room for it in the place area")
             continue
         tries = sum(1 for f in failures
-                    if f[3] and (at(f, cand) or (same_look(f[4], cand.look) and at(f, cand, LOOK_RADIUS_M))))
+                    if f[3] and (within(f[0], cand) or (same_look(f[4], cand.look) and within(f[0], cand, LOOK_RADIUS_M))))
         if tries >= MAX_TRIES_PER_OBJECT:
             skipped.append(f"{where}: failed {tries} times (here, or nearby with its look), left where it lies")
             continue

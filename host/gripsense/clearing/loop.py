@@ -19,7 +19,7 @@ import numpy as np
 
 from gripsense.clearing import choose as ch
 from gripsense.clearing.place import (PlaceArea, fingers_outline, outline, seen_above_table, support_height_m,
-                                      support_ring, turned_about)
+                                      support_ring, turned_about, turned_grasp)
 from gripsense.clearing.rig import ClearingRig, grasp_area
 from gripsense.clearing.scene import ClutterScene
 from gripsense.clearing.timing import TimedProgress, stage_times
@@ -224,11 +224,11 @@ CARRY_CLEARANCE_M = 0.03     # the carried object's bottom passes this far above
 def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> float:
     """The TCP height of the carry to the place: the cell's transfer height, or higher, so that the
     object hanging below the TCP (from the grasp down to what it rests on) clears every other
-    object seen by CARRY_CLEARANCE_M. At the cell's 0.20 m a bottle held at 0.11 m hung 11 cm
+    object seen (its `Candidate.top_z_m`) by CARRY_CLEARANCE_M. At the cell's 0.20 m a bottle held at 0.11 m hung 11 cm
     below the TCP and swept a cube and the cup on it off the pick area (seed 1). At most what the
     workspace allows the flange (tool pointing down)."""
     p = choice.perception
-    tallest = max((float(np.percentile(c.cloud[:, 2], 99.5)) for c in others if len(c.cloud)), default=0.0)
+    tallest = max((c.top_z_m for c in others), default=0.0)
     hang = float(p.grasp.position_m[2]) - base_z_m
     flange_above_tcp = float(cell.tool(p.tool).tcp_pose().position_m[2]) if p.tool != "none" else 0.0
     ceiling = cell.workspace.z_m[1] - abs(flange_above_tcp) - 0.02
@@ -326,8 +326,9 @@ def slot_reachable(p, slot_xy, carry_z_m: float, base_z_m: float, cell, turn_deg
     grasp_z = float(p.grasp.position_m[2])
     set_down_z = grasp_z - base_z_m + cell.place.release_clearance_m
     transfer_z = max(carry_z_m, grasp_z + cell.motion.lift_height_m, set_down_z + cell.motion.lift_height_m)   # as plan_pick
+    turned = turned_grasp(p.grasp, turn_deg).rotation
     for turn in (0.0, 180.0):
-        rot = Rotation.from_euler("z", turn_deg, degrees=True) * p.grasp.rotation * Rotation.from_euler("z", turn, degrees=True)
+        rot = turned * Rotation.from_euler("z", turn, degrees=True)
         try:
             for z in (transfer_z, set_down_z):
                 pose = Pose(np.array([slot_xy[0], slot_xy[1], z]), rot)
@@ -356,12 +357,8 @@ def _footprint(choice: ch.Choice, cell, gap_m: float | None = None,
     """What the set-down needs free at the slot, relative to the grasp: the object's outline
     (dilated), and for the jaws the open fingers (open to `gap_m`, None: fully), which come down
     beside it and open there; both turned `turn_deg` about the vertical, as the carry turns them."""
-    from gripsense.arm.pose import Pose
-    from scipy.spatial.transform import Rotation
     p = choice.perception
-    turn = Rotation.from_euler("z", turn_deg, degrees=True)
-    grasp = Pose(p.grasp.position_m, turn * p.grasp.rotation)
-    fingers = fingers_outline(grasp, cell.gripper.jaw(), gap_m) if p.tool == "parallel" else None
+    fingers = fingers_outline(turned_grasp(p.grasp, turn_deg), cell.gripper.jaw(), gap_m) if p.tool == "parallel" else None
     return outline(turned_about(p.cloud, p.grasp.position_m, turn_deg), p.grasp.position_m), fingers
 
 

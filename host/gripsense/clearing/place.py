@@ -158,6 +158,16 @@ def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:
     return grown * CELL_M
 
 
+def turned_grasp(grasp, turn_deg: float):
+    """The grasp pose turned `turn_deg` about the vertical through its TCP (the base frame's z), as
+    the carry turns it (`motion.planner.plan_pick`'s place_turn_deg); the grasp itself at 0."""
+    if turn_deg == 0.0:
+        return grasp
+    from gripsense.arm.pose import Pose
+    from scipy.spatial.transform import Rotation
+    return Pose(grasp.position_m, Rotation.from_euler("z", turn_deg, degrees=True) * grasp.rotation)
+
+
 def turned_about(points: np.ndarray, centre, turn_deg: float) -> np.ndarray:
     """`points` (x, y[, z]) turned `turn_deg` about the vertical through `centre` (x, y)."""
     pts = np.array(points, float, copy=True)

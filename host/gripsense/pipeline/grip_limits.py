@@ -49,11 +49,9 @@ TAPER_MIN_R2 = 0.95       # the widths on a straight line (a cone; a bottle's sh
 TAPER_ROUND_SHARE = 0.7   # its top at least this share of its widest slice above the table (a round section)
 
 
-def taper_widths(points_base: np.ndarray, axis_xy: np.ndarray) -> np.ndarray | None:
+def taper_widths(xy: np.ndarray, axis_xy: np.ndarray) -> np.ndarray | None:
     """The outline's width across `axis_xy` in TAPER_BINS slices along it (m), or None where a slice
-    holds too few points."""
-    xy = np.asarray(points_base, float)[:, :2]
-    xy = xy - xy.mean(axis=0)
+    holds too few points; `xy`: the cloud's x, y about their mean."""
     along, across = xy @ axis_xy, xy @ np.array([-axis_xy[1], axis_xy[0]])
     lo, hi = np.percentile(along, [3, 97])
     edges = np.linspace(lo, hi, TAPER_BINS + 1)
@@ -79,7 +77,7 @@ def looks_like_lying_cup(points_base: np.ndarray) -> bool:
     xy = cloud[:, :2] - cloud[:, :2].mean(axis=0)
     top = float(np.percentile(cloud[:, 2], 99.5))
     for axis in np.linalg.svd(xy, full_matrices=False)[2]:     # a short, wide cup's long axis is across it
-        widths = taper_widths(cloud, axis)
+        widths = taper_widths(xy, axis)
         if widths is None:
             continue
         steps = np.diff(widths) * np.sign(widths[-1] - widths[0])
