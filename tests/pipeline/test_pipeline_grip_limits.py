@@ -10,7 +10,8 @@ from gripsense.config.cell import load_cell
 from gripsense.perception.cloud_filter import clean_object_cloud
 from gripsense.perception.pointcloud import object_cloud, voxel_downsample
 from gripsense.perception.segment import segment
-from gripsense.pipeline.grip_limits import looks_like_open_container, max_grip_force_mn
+from gripsense.perception.containers import looks_like_open_container
+from gripsense.pipeline.grip_limits import max_grip_force_mn
 from gripsense.pipeline.scenario import draw_scenario
 
 CELL = load_cell()
@@ -39,6 +40,18 @@ def test_the_cup_gets_the_lower_limit():
     assert max_grip_force_mn(observed_cloud("bottle", 1), CELL.gripper)[0] == round(CELL.gripper.max_grip_force_n * 1000)
 
 
+@pytest.mark.parametrize("name, expected", [("paper_cup", True), ("bottle", False), ("ball", False)])
+@pytest.mark.parametrize("seed", [4, 7, 9])
+def test_a_few_stray_points_make_no_container_and_hide_none(name, expected, seed):
+    # 0.3 % of the cloud drawn anywhere in its box, up to 1 cm over it (flying pixels the filter
+    # missed): before the rim's points had to be dense, one at the rim's height made a bottle "open"
+    cloud = observed_cloud(name, 1)
+    rng = np.random.default_rng(seed)
+    lo, hi = cloud.min(axis=0) - [0.03, 0.03, 0.0], cloud.max(axis=0) + [0.03, 0.03, 0.01]
+    stray = rng.uniform(lo, hi, size=(max(1, round(0.003 * len(cloud))), 3))
+    assert looks_like_open_container(np.vstack([cloud, stray])) is expected
+
+
 def test_degenerate_clouds_are_not_containers():
     assert not looks_like_open_container(np.zeros((10, 3)))
     flat = np.c_[np.random.default_rng(0).uniform(0, 0.05, (500, 2)), np.zeros(500)]
@@ -65,7 +78,7 @@ def test_a_cup_lying_on_its_side_gets_the_lower_limit_and_other_lying_objects_do
     """Lying, a paper cup shows no inside from above; its outline tapers as a cone's, a bottle's
     steps down at the shoulder, a can's, box's or pen's is flat."""
     from gripsense.family import draw_object
-    from gripsense.pipeline.grip_limits import looks_like_lying_cup
+    from gripsense.perception.containers import looks_like_lying_cup
     cloud = _observed(draw_object(family, draw), "lying" if family != "box" else "upright", yaw, draw)
     assert looks_like_lying_cup(cloud) is expected
     limit, open_container = max_grip_force_mn(cloud, CELL.gripper)
@@ -77,5 +90,5 @@ def test_a_cup_lying_on_its_side_gets_the_lower_limit_and_other_lying_objects_do
                                         ("ball", "upright"), ("wooden_block", "upright")])
 def test_only_the_catalogue_cup_lying_tapers(name, rest):
     from gripsense.objects import get_object
-    from gripsense.pipeline.grip_limits import looks_like_lying_cup
+    from gripsense.perception.containers import looks_like_lying_cup
     assert looks_like_lying_cup(_observed(get_object(name), rest, 1.1, 7)) is (rest == "lying")

@@ -16,7 +16,12 @@ Across a round section (a can or bottle lying) it goes down to the section's cen
 Over a top wider than the body below it (a paper cup's rim and rolled lip over its tapered wall)
 it goes up instead, until the fingers above the pads clear it (`finger_clear_depth`): the finger
 face stands the pad's thickness behind the pad's, so a rim more than that wider than what the pads
-meet stops the finger on the rim while the pads, and their sensors, are still off the wall.
+meet stops the finger on the rim while the pads, and their sensors, are still off the wall. An
+open container seen from above (`perception.containers.looks_like_open_container`) is gripped at
+its rim too: a camera over it sees the rim and the inside, not the outer wall under the rim, and
+the inner wall's profile reads the cup's 1.8 mm of taper over the pads' first 13 mm as about 1 mm
+(the percentile's noise), so the finger reached the lip first in 11 of the 23 failed jaw grasps
+of the paper cup on 50 held-out clearing tables (seed 1), crushing it with the pads untouched.
 
 The top is the band of points within TOP_BAND_M of the first surface along the approach: the top
 face, a ball's cap, a cup's rim. For a box leaning on an edge it is instead the whole leaning face
@@ -196,7 +201,7 @@ def grasp_position_detail(points_base: np.ndarray, q_wxyz: np.ndarray, top: TopF
         # lower than the middle, which the centre's fit may overshoot by the noise)
         depth = min(equator, deepest)
         adjustments.append("at_equator")
-    clear = finger_clear_depth(local, first_surface, centre_xy, depth, jaw)
+    clear = finger_clear_depth(local, first_surface, centre_xy, depth, jaw, open_top=_open_from_above(cloud, axes))
     if clear < depth - 0.001:
         depth = clear
         adjustments.append("under_rim")
@@ -251,8 +256,15 @@ def round_section_depth(local: np.ndarray, first_surface: float, centre_xy: tupl
     return float(cz - first_surface)
 
 
+def _open_from_above(cloud: np.ndarray, axes: np.ndarray) -> bool:
+    """Whether the jaws come down (within MAX_TILT_RAD of vertical) over an open container's rim."""
+    from gripsense.perception.containers import looks_like_open_container
+
+    return -float(axes[2, 2]) >= math.cos(MAX_TILT_RAD) and looks_like_open_container(cloud)
+
+
 def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple[float, float], depth: float,
-                       jaw: JawGeometry) -> float:
+                       jaw: JawGeometry, open_top: bool = False) -> float:
     """The TCP depth (m below the first surface, at most `depth`) at which the fingers above the
     pads clear the object's top: `depth` itself unless the top (the points within TOP_BAND_M of
     the first surface) is wider across the closing axis than what the pads meet below it, by more
@@ -260,10 +272,14 @@ def finger_clear_depth(local: np.ndarray, first_surface: float, centre_xy: tuple
     height less RIM_OVER_M, the pads' upper edge just above the first surface, so they meet the
     rim and nothing is above them. Half-widths about the grasp's centre within the pads' strip, as
     in `body_depth`. Two zones rather than a search along the depth: the top band's own noise
-    would otherwise count as body just under it."""
+    would otherwise count as body just under it. `open_top`: the cloud is an open container seen
+    from above, whose points under the top are its inside: its rim is gripped (the container test
+    has found the rim; within the pads' strip the rim may be mostly hidden by a neighbour)."""
     half_pad = 0.5 * jaw.pad_height_m
     if depth <= half_pad - RIM_OVER_M:
         return depth
+    if open_top:
+        return half_pad - RIM_OVER_M
     below, off_centre = _profile_points(local, first_surface, centre_xy)
     top = below <= TOP_BAND_M
     under = (below > TOP_BAND_M) & (below <= depth + half_pad)
