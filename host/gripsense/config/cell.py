@@ -133,6 +133,8 @@ class GripperConfig:
     open_container_max_force_n: float = 4.5     # the same limit for thin-walled open containers (cups)
     open_width_m: float = 0.100                 # full opening, pad to pad
     jaw_clearance_m: float = 0.005              # each jaw passes the object by this much
+    compensation_holdoff_s: float = 1.5         # slip decisions ignored after a compensation (the board's
+                                                # holdoff_after_compensation_ms; the paper's 1.5 s)
 
     def jaw(self):
         """The jaw as the grasp planner sees it (grasp.fit.JawGeometry)."""
@@ -395,7 +397,8 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
                             max_grip_force_n=s.number("max_grip_force_n", 0.5, 80.0),
                             open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0),
                             open_width_m=s.number("open_width_m", 0.01, 0.5, lo_open=True),
-                            jaw_clearance_m=s.number("jaw_clearance_m", 0.0, 0.05))
+                            jaw_clearance_m=s.number("jaw_clearance_m", 0.0, 0.05),
+                            compensation_holdoff_s=s.number("compensation_holdoff_s", 0.0, 10.0))
     if 2 * gripper.jaw_clearance_m >= gripper.open_width_m:
         raise ConfigError(f"{s.where('jaw_clearance_m')}: twice the clearance ({2 * gripper.jaw_clearance_m} m) must be "
                           f"less than open_width_m ({gripper.open_width_m} m)")

@@ -315,6 +315,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     rig.session = session
     if not opts.compensation:
         session.disable_compensation()
+    rig.link.config_set("holdoff_after_compensation_ms", round(cell.gripper.compensation_holdoff_s * 1000))
     if p.tool == "parallel":
         from gripsense.pipeline.grip_limits import max_grip_force_mn
         limit_mn, open_container = max_grip_force_mn(p.cloud, cell.gripper)
