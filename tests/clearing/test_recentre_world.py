@@ -1,6 +1,7 @@
 """The MuJoCo world: a jaw grasp off-centre by a perception error holds the object by one pad; the re-grip moves the open jaws over it."""
 
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -14,7 +15,7 @@ from gripsense.pipeline import pick
 OFFSET_M = 0.007           # along the closing axis: within the realistic profile's errors (about 6 mm RSS, 8 mm at the tail)
 
 
-def _clear_off_centre(tmp_path, monkeypatch):
+def _clear_off_centre(tmp_path, monkeypatch, cell=None):
     """One upright wooden block, the jaws only, the chosen grasp moved OFFSET_M along its closing axis."""
     real = ch.choose
 
@@ -28,7 +29,7 @@ def _clear_off_centre(tmp_path, monkeypatch):
     monkeypatch.setattr(ch, "choose", off_centre)
     scene = ClutterScene(None, (resting(0, "wooden_block", 0.25, 0.0),))
     result = run_clear(scene, ClearOptions(seed=1, mode="jaw", max_attempts=1, quiet=True, profile="ideal",
-                                           cell=clearing_cell_path(), run_dir=str(tmp_path)))
+                                           cell=cell or clearing_cell_path(), run_dir=str(tmp_path)))
     return result, (tmp_path / "attempt-01" / "log.txt").read_text()
 
 
@@ -38,9 +39,21 @@ def test_an_off_centre_grasp_is_gripped_again_over_the_object_and_held(tmp_path,
     assert result.successes == 1, result.attempt_list[0].failure_reason
 
 
-def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, monkeypatch):
-    """The control: the re-grip at the same place meets the block the same way."""
+def _cell_with_holdoff(tmp_path, holdoff_s: float):
+    text = Path(clearing_cell_path()).read_text()
+    assert "compensation_holdoff_s = 0.3" in text
+    path = tmp_path / "cell.toml"
+    path.write_text(text.replace("compensation_holdoff_s = 0.3", f"compensation_holdoff_s = {holdoff_s}"))
+    return path
+
+
+@pytest.mark.parametrize("holdoff_s", [1.5, 0.3])
+def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, monkeypatch, holdoff_s):
+    """The control: the re-grip at the same place meets the block the same way. Under the paper's
+    1.5 s compensation hold-off that grip is lost in the lift; under the clearing cell's 0.3 s the
+    compensations during the lift hold even the one-pad grip (`test_holdoff_lift.py`)."""
     monkeypatch.setattr(pick, "_recentre", lambda rig, cell, p, progress: None)
-    result, log = _clear_off_centre(tmp_path, monkeypatch)
+    (tmp_path / "run").mkdir()
+    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, _cell_with_holdoff(tmp_path, holdoff_s))
     assert "one jaw loaded" not in log
-    assert result.successes == 0
+    assert result.successes == (1 if holdoff_s == 0.3 else 0), result.attempt_list[0].failure_reason

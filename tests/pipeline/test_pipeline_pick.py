@@ -166,9 +166,15 @@ def test_ctrl_c_during_a_pick_writes_the_run_folder_with_the_reason(tmp_path):
     import json
     import signal
     run = tmp_path / "run"
+    # Python's own Ctrl-C handler, whatever this process inherited: a shell starts a background job
+    # (`cmd &`) with SIGINT ignored, and then the signal never becomes a KeyboardInterrupt
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     with pytest.raises(KeyboardInterrupt):
-        run_pick(PickOptions(sim=True, object="box", seed=2, quiet=True, run_dir=str(run)),
-                 on_rig=lambda rig: signal.raise_signal(signal.SIGINT))
+        try:
+            run_pick(PickOptions(sim=True, object="box", seed=2, quiet=True, run_dir=str(run)),
+                     on_rig=lambda rig: signal.raise_signal(signal.SIGINT))
+        finally:
+            signal.signal(signal.SIGINT, previous)
     report = json.loads((run / "report.json").read_text())
     assert report["success"] is False and "interrupted" in report["failure_reason"]
     assert report["outcome"]["scenario"]["object"] == "box"

@@ -20,8 +20,9 @@ meet stops the finger on the rim while the pads, and their sensors, are still of
 open container seen from above (`perception.containers.looks_like_open_container`) is gripped at
 its rim too: a camera over it sees the rim and the inside, not the outer wall under the rim, and
 the inner wall's profile reads the cup's 1.8 mm of taper over the pads' first 13 mm as about 1 mm
-(the percentile's noise), so the finger reached the lip first in 11 of the 23 failed jaw grasps
-of the paper cup on 50 held-out clearing tables (seed 1), crushing it with the pads untouched.
+(the percentile's noise). On the clearing benchmark's seed 1 tables 11 of the paper cup's 23
+failed jaw grasps crushed it; in the two diagnosed (scenes 0 and 32) the pads stood 35 mm under
+the rim, the finger met the lip first and the board closed to its limit with no contact sensed.
 
 The top is the band of points within TOP_BAND_M of the first surface along the approach: the top
 face, a ball's cap, a cup's rim. For a box leaning on an edge it is instead the whole leaning face

@@ -5,8 +5,7 @@ bottle needs that, but a paper cup buckles at about 4 N across its wall, and one
 crushes it. The board's `max_grip_force_mn` stops closing and compensating at a summed force, so
 the host lowers it for an object that looks like an open container: seen from above, part of the
 surface inside its rim lies well below the rim (one sees into it), or, lying on its side, its
-outline tapers as a cone's does (`looks_like_lying_cup`). With a Mask R-CNN class this could come
-from the label; these tests need only the cloud.
+outline tapers as a cone's does (both tests: `perception.containers`).
 """
 
 from __future__ import annotations
