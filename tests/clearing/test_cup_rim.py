@@ -1,6 +1,6 @@
 """A standing paper cup on a clearing table is gripped at its rim: the camera over it sees the rim
 and the inside, not the outer wall, and the pads went 3 cm under the rim, where the finger above
-them met the lip first and crushed the cup (issue 16, held-out tables)."""
+them met the lip first and crushed the cup (issue 16, the clearing benchmark's seed 1 tables)."""
 
 from contextlib import ExitStack
 from functools import lru_cache
@@ -18,7 +18,7 @@ from gripsense.config.cell import load_cell
 from gripsense.pipeline.perceive import perceive
 from gripsense.pipeline.pick import PickOptions
 
-SEED, SCENE = 1, 0          # the benchmark's held-out seed: its first table has a cup among six others
+SEED, SCENE = 1, 0          # the benchmark seed the rule was found on: its first table has a cup among six others
 
 
 @lru_cache(maxsize=1)
@@ -67,5 +67,5 @@ def test_closed_objects_are_not_open_from_above(name):
     p = perceive(f, f.truth.T_base_camera, {})
     if p.tool == "parallel":
         assert "under_rim" not in p.grasp_info["adjustments"]
-    R = np.eye(3) @ np.diag([1.0, -1.0, -1.0])          # straight down
-    assert not position._open_from_above(p.cloud, R)
+    down = np.diag([1.0, -1.0, -1.0])                 # the TCP's axes, approaching straight down
+    assert not position._open_from_above(p.cloud, down)
