@@ -9,7 +9,7 @@ the label; these tests need only the cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError, cKDTree
+from scipy.spatial import ConvexHull, Delaunay, QhullError, cKDTree
 
 RIM_BAND_M = 0.006       # the rim: points this close below the highest point
 INSIDE_DEPTH_M = 0.02    # "well below the rim"
@@ -36,8 +36,11 @@ def looks_like_open_container(points_base: np.ndarray) -> bool:
     if len(rim) < 20:
         return False
     centre = rim[:, :2].mean(axis=0)
+    shrunk = centre + OUTLINE_SCALE * (rim[:, :2] - centre)
     try:
-        outline = Delaunay(centre + OUTLINE_SCALE * (rim[:, :2] - centre))
+        # triangulated over the hull's corners only: the same region as over every rim point (a
+        # box's flat top is thousands of them, and its test took 40 ms), so the same points inside
+        outline = Delaunay(shrunk[ConvexHull(shrunk).vertices])
     except QhullError:
         return False
     inside = cloud[outline.find_simplex(cloud[:, :2]) >= 0]
