@@ -7,41 +7,25 @@ to execute; this board's takes 68-75 ms (firmware README). In the clearing bench
 them was the one at contact."""
 
 import json
-from importlib import resources
 
-import mujoco
-import numpy as np
 import pytest
 
-from gripsense.camera.synthetic import Placement
+from clutter_testlib import clearing_cell_with_holdoff, resting
 from gripsense.clearing.loop import ClearOptions, run_clear
-from gripsense.clearing.scene import ClutterObject, ClutterScene
+from gripsense.clearing.scene import ClutterScene
 from gripsense.objects import get_object
 from gripsense.world.world import with_physics
-
-CLEARING = resources.files("gripsense").joinpath("data/cell.clearing.toml")
 
 
 def _bottle():
     spec = with_physics(get_object("bottle"), mass_kg=0.45, friction_mu=0.28)
-    T = Placement(spec, 0.28, 0.01, 1.0, "upright").T_base_object
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
-    return ClutterScene(None, (ClutterObject(0, spec, "upright", tuple(T[:3, 3]), tuple(q)),))
-
-
-def _cell(tmp_path, holdoff_s):
-    text = CLEARING.read_text()
-    assert "compensation_holdoff_s = 0.3" in text
-    path = tmp_path / "cell.toml"
-    path.write_text(text.replace("compensation_holdoff_s = 0.3", f"compensation_holdoff_s = {holdoff_s}"))
-    return path
+    return ClutterScene(None, (resting(0, "bottle", 0.28, 0.01, 1.0, spec=spec),))
 
 
 def _pick(tmp_path, holdoff_s):
     run = tmp_path / f"run-{holdoff_s}"
     result = run_clear(_bottle(), ClearOptions(seed=22, mode="jaw", max_attempts=1, quiet=True,
-                                               cell=_cell(tmp_path, holdoff_s), run_dir=str(run)))
+                                               cell=clearing_cell_with_holdoff(tmp_path, holdoff_s), run_dir=str(run)))
     report = json.loads((run / "attempt-01" / "report.json").read_text())
     lifted = next(e["t_s"] for e in report["events"] if e["kind"] == "lifted")
     during_lift = [e for e in report["events"] if e["kind"] == "compensation_applied" and lifted < e["t_s"] <= lifted + 1.0]

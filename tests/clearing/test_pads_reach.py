@@ -2,16 +2,15 @@
 
 from types import SimpleNamespace
 
-import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from clutter_testlib import resting
 from gripsense.arm.pose import Pose
-from gripsense.camera.synthetic import Placement
 from gripsense.clearing.choose import pads_above_middle
 from gripsense.clearing.loop import ClearOptions, run_clear
-from gripsense.clearing.scene import ClutterObject, ClutterScene, clearing_cell_path
+from gripsense.clearing.scene import ClutterScene, clearing_cell_path
 from gripsense.config.cell import load_cell
 from gripsense.family import draw_object
 
@@ -33,19 +32,12 @@ def test_pads_held_above_a_low_objects_middle_by_the_table_are_refused_and_other
     assert not pads_above_middle(_jaw_option(tips_up, adjustments=("at_equator",)), pen, jaw)
 
 
-def _lying(spec, x, y, yaw):
-    T = Placement(spec, x, y, yaw, "lying").T_base_object
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(9))
-    return ClutterObject(0, spec, "lying", tuple(T[:3, 3]), tuple(q))
-
-
 @pytest.mark.parametrize("mode", ["both", "jaw"])
 def test_a_thin_pen_alone_on_the_table_is_passed_over_not_pushed(mode, tmp_path):
     """In issue 16's trial runs every jaw grasp of a thin pen failed (never left the table) and pushed it;
     the cup's 3.4 cm circle fits on none. Nothing moves: the run says why and stops."""
     pen = draw_object("pen", 3, radius_m=0.0045, height_m=0.14)
-    result = run_clear(ClutterScene(None, (_lying(pen, 0.25, 0.0, 0.4),)),
+    result = run_clear(ClutterScene(None, (resting(0, pen.name, 0.25, 0.0, 0.4, "lying", spec=pen),)),
                        ClearOptions(seed=1, mode=mode, max_attempts=2, quiet=True, cell=clearing_cell_path(),
                                     run_dir=str(tmp_path)))
     assert result.attempts == 0

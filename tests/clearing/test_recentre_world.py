@@ -1,11 +1,10 @@
 """The MuJoCo world: a jaw grasp off-centre by a perception error holds the object by one pad; the re-grip moves the open jaws over it."""
 
 from dataclasses import replace
-from pathlib import Path
 
 import pytest
 
-from clutter_testlib import resting
+from clutter_testlib import clearing_cell_with_holdoff, resting
 
 from gripsense.clearing import choose as ch
 from gripsense.clearing.loop import ClearOptions, run_clear
@@ -39,14 +38,6 @@ def test_an_off_centre_grasp_is_gripped_again_over_the_object_and_held(tmp_path,
     assert result.successes == 1, result.attempt_list[0].failure_reason
 
 
-def _cell_with_holdoff(tmp_path, holdoff_s: float):
-    text = Path(clearing_cell_path()).read_text()
-    assert "compensation_holdoff_s = 0.3" in text
-    path = tmp_path / "cell.toml"
-    path.write_text(text.replace("compensation_holdoff_s = 0.3", f"compensation_holdoff_s = {holdoff_s}"))
-    return path
-
-
 @pytest.mark.parametrize("holdoff_s", [1.5, 0.3])
 def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, monkeypatch, holdoff_s):
     """The control: the re-grip at the same place meets the block the same way. Under the paper's
@@ -54,6 +45,6 @@ def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, mo
     compensations during the lift hold even the one-pad grip (`test_holdoff_lift.py`)."""
     monkeypatch.setattr(pick, "_recentre", lambda rig, cell, p, progress: None)
     (tmp_path / "run").mkdir()
-    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, _cell_with_holdoff(tmp_path, holdoff_s))
+    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, clearing_cell_with_holdoff(tmp_path, holdoff_s))
     assert "one jaw loaded" not in log
     assert result.successes == (1 if holdoff_s == 0.3 else 0), result.attempt_list[0].failure_reason
