@@ -74,6 +74,7 @@ class Candidate:
 # hidden by a neighbour, or split in two by it, read 2.2-8.0 cm long in one run (its short extent
 # 1.0-1.1 cm, its top 1.1-1.2 cm, its colour within 0.01)
 LOOK_TOLERANCE = np.array([0.04, 0.04, np.inf, 0.015, 0.02])
+WIDTH_PERCENTILE = 0.5        # `pads_above_middle`: a target's width across, between the planner's percentiles (`grasp.fit`)
 LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off the lift lands near; a twin further off is another)
 
 
@@ -85,10 +86,17 @@ def looks(rgb: np.ndarray, mask: np.ndarray, cloud: np.ndarray) -> np.ndarray:
     chroma = np.full(2, np.nan)           # no colour seen: its look never matches another's
     if rgb is not None and int(np.count_nonzero(mask)):
         chroma = chromaticity(np.asarray(rgb, float)[mask]).mean(axis=0)
+    long, short = outline_extents(cloud, 5.0)
+    return np.array([*chroma, long, short, float(np.percentile(cloud[:, 2], 99.5))])
+
+
+def outline_extents(cloud: np.ndarray, percentile: float) -> tuple[float, float]:
+    """(long, short): a cloud's extents (m) along the principal axes of its points seen from above,
+    from the `percentile`th to the (100 - `percentile`)th of its points along each."""
     xy = cloud[:, :2] - cloud[:, :2].mean(axis=0)
     axes = np.linalg.svd(xy, full_matrices=False)[2] if len(xy) >= 2 else np.eye(2)
-    spread = [float(np.subtract(*np.percentile(xy @ a, [95, 5]))) for a in axes]
-    return np.array([*chroma, max(spread), min(spread), float(np.percentile(cloud[:, 2], 99.5))])
+    spread = [float(np.subtract(*np.percentile(xy @ a, [100 - percentile, percentile]))) for a in axes]
+    return max(spread), min(spread)
 
 
 def chromaticity(rgb: np.ndarray) -> np.ndarray:
@@ -291,12 +299,20 @@ def pads_above_middle(p: Perception, cand: Candidate, jaw) -> bool:
     squeezed above its widest line it squirts out under them: in issue 16's trial runs every such
     jaw grasp of a pen failed (5 of 5, "never left the table"), each a push into its neighbours.
     The camera cannot tell a round section from a square one at 1 cm, so any object this low is
-    left to the cup; the family's boxes and cubes are all 2 cm or more on their lowest side."""
+    left to the cup; the family's boxes and cubes are all 2 cm or more on their lowest side.
+
+    Its height is its seen top, but no more than its width across (`outline_extents`, the
+    planner's 0.5-99.5th percentiles): the realistic bench's hand-eye and depth-scale errors move
+    the cloud's heights by up to 5 mm, not its widths. On seed 1 a 9.3 mm pen's top read 15 mm, and
+    its jaw grasps were let through. Lone pens on the clearing table (realistic profile, 4 yaws
+    each) read 1 mm narrower than they are, and this rule passes over every pen the jaws never
+    held (8 and 10 mm across: 0 of 8 placed; 12 mm: 1 of 4) and tries every 14 mm pen (3 of 4)."""
     if "tips_above_table" not in p.grasp_info.get("adjustments", ()):
         return False
     down = max(-float(p.grasp.axis(2)[2]), 0.0)          # how much of the approach points down
     pads_low_z = float(p.grasp.position_m[2]) - down * jaw.pad_height_m / 2
-    return pads_low_z > cand.top_z_m / 2
+    height = min(cand.top_z_m, outline_extents(cand.cloud, WIDTH_PERCENTILE)[1])
+    return pads_low_z > height / 2
 
 
 def _with_grasp(p: Perception, grasp, deg: float, width: float) -> Perception:
