@@ -181,6 +181,29 @@ def test_vacuum_pick_executes_inside_the_workspace(x, y, top_z, yaw):
         assert ws.violation((s.tcp @ tcp.inverse()).position_m, tol_m=1e-6) is None
 
 
+@pytest.mark.parametrize("surface_error_m", [0.007, -0.003])
+def test_the_vacuum_set_down_moves_with_where_the_cup_sealed(surface_error_m):
+    """The object hangs from where the cup met it: a top 7 mm above the cloud's (the bench's height
+    error) seals 7 mm early, and set down from the planned grasp it would be pressed 7 mm into the
+    table at the place (bench seed 1 scene 42: a box crushed, seals broken); 3 mm below, dropped."""
+    seen_top = 0.04
+    grasp = Pose.from_rpy_deg([0.28, 0.0, seen_top], [180, 0, 30])
+    plan = plan_pick(grasp, "vacuum", CELL)
+    arm = SimulatedLite6.from_cell(CELL)
+    with arm:
+        cup = VacuumCupPressure(arm, seen_top + surface_error_m)
+        report = execute_plan(arm, plan, CELL, seal_seen=cup.seal_seen)
+    assert report.outcome == "placed"
+    dz = report.vacuum.stop_pose.position_m[2] - grasp.position_m[2]
+    assert dz == pytest.approx(surface_error_m - 0.002, abs=0.0015)    # the lip pressed 2 mm to seal
+    reached = {n: p for n, _, p in report.reached}
+    for name in ("transfer", "place", "retreat"):
+        np.testing.assert_allclose(reached[name].position_m, plan.step(name).pose.position_m + [0, 0, dz], atol=1e-4)
+    ws = CELL.workspace
+    for s in arm.trajectory:
+        assert ws.violation(s.tcp.position_m, tol_m=1e-6) is None
+
+
 def test_vacuum_without_seal_stops_at_max_depth_and_backs_out():
     grasp = Pose.from_rpy_deg([0.28, 0.0, 0.04], [180, 0, 0])
     plan = plan_pick(grasp, "vacuum", CELL)

@@ -57,6 +57,17 @@ def test_an_object_wider_than_the_jaws_open_has_no_jaw_grasp():
     assert jaw_tries(SimpleNamespace(grasp=_down(0.3, 0.0, 0.03)), cand, np.zeros((0, 3)), JAW, []) == []
 
 
+def test_a_grasp_with_nothing_of_the_target_between_the_fingers_is_no_jaw_grasp():
+    """Seed 1: a flying point over a 23-point rim arc put the TCP 5 cm above it; the tips passed over
+    all of it and the jaws closed on nothing (3 tries). The same grasp lowered onto it is kept."""
+    arc = _block((0.3, 0.0, 0.09), (0.006, 0.002, 0.002))
+    cand = Candidate(1, np.zeros((2, 2), bool), arc, 0.092, np.array([0.3, 0.0]))
+    high = SimpleNamespace(grasp=_down(0.3, 0.0, 0.15))            # the tips 25 mm below: at 0.125 m
+    assert jaw_tries(high, cand, np.zeros((0, 3)), JAW, []) == []
+    low = SimpleNamespace(grasp=_down(0.3, 0.0, 0.09))
+    assert jaw_tries(low, cand, np.zeros((0, 3)), JAW, []), "the fingers round it close on it"
+
+
 def test_the_place_area_packs_side_by_side_without_overlap_until_full():
     area = PlaceArea(load_cell(None))
     disc = np.array([[0.04 * np.cos(t), 0.04 * np.sin(t), 0.0] for t in np.linspace(0, 2 * np.pi, 60)])
@@ -97,3 +108,19 @@ def test_touching_objects_of_two_colours_are_split_and_shading_alone_splits_noth
     assert sorted(int(p[:, :80].sum() > p[:, 80:].sum()) for p in parts) == [0, 1]
     rgb[20:100, 80:140] = rgb[20:100, 20:80]          # one colour, shaded: one object
     assert len(colour_split(rgb, labels, 1)) == 1
+
+
+def test_a_colour_part_smaller_than_the_depth_segmenters_smallest_object_is_no_object():
+    """Seed 1: a paper cup's rim arc (62 px), cut off its inside by the colour edge, was tried as an
+    object of its own, and the jaws closed on nothing."""
+    from gripsense.clearing.choose import COLOUR_PART_MIN_PX, colour_split
+    rgb = np.full((120, 160, 3), 140, np.uint8)
+    labels = np.zeros((120, 160), np.int32)
+    labels[20:100, 20:140] = 1
+    rgb[20:100, 20:140] = (40, 90, 200)
+    rgb[22:30, 30:50] = (230, 230, 230)               # a patch of another colour: 64 px inside its colour edge
+    assert 64 < COLOUR_PART_MIN_PX
+    parts = colour_split(rgb, labels, 1)
+    assert len(parts) == 1 and parts[0].sum() > 0.9 * (labels == 1).sum()
+    rgb[20:100, 80:140] = (200, 120, 60)              # a real second object still splits off
+    assert len(colour_split(rgb, labels, 1)) == 2

@@ -23,6 +23,7 @@ from gripsense.grasp.dataset import MIN_POINTS
 from gripsense.pipeline.gripper import jaw_opening_m
 from gripsense.pipeline.perceive import CLOUD_VOXEL_M, MIN_MASK_PIXELS, Perception, perceive
 from gripsense.perception.cloud_filter import clean_object_cloud
+from gripsense.perception.depth_segment import DepthSegmentParams
 from gripsense.perception.pointcloud import object_cloud, voxel_downsample
 
 MODES = ("both", "jaw", "cup")            # the tools a run may use (the ablations: jaw only, cup only)
@@ -74,6 +75,9 @@ class Candidate:
 # hidden by a neighbour, or split in two by it, read 2.2-8.0 cm long in one run (its short extent
 # 1.0-1.1 cm, its top 1.1-1.2 cm, its colour within 0.01)
 LOOK_TOLERANCE = np.array([0.04, 0.04, np.inf, 0.015, 0.02])
+COLOUR_PART_MIN_PX = DepthSegmentParams().min_area_px   # a colour part smaller than the depth segmenter's
+                             # smallest object is no object (a paper cup's rim arc, 62 px, cut off its
+                             # inside by the colour edge, was tried and the jaws closed on nothing; seed 1)
 WIDTH_PERCENTILE = 0.5        # `pads_above_middle`: a target's width across, between the planner's percentiles (`grasp.fit`)
 LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off the lift lands near; a twin further off is another)
 
@@ -133,7 +137,7 @@ def colour_split(rgb: np.ndarray, labels: np.ndarray, count: int) -> list[np.nda
         inside = labels == k
         n, cc = cv2.connectedComponents((inside & ~edge).astype(np.uint8), connectivity=4)
         parts = [cc == j for j in range(1, n)]
-        parts = [m for m in parts if int(m.sum()) >= MIN_MASK_PIXELS]
+        parts = [m for m in parts if int(m.sum()) >= COLOUR_PART_MIN_PX]
         masks += parts if len(parts) > 1 else [inside]
     return masks
 
@@ -285,7 +289,9 @@ def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_ya
                 continue
             g, slide = inside
         width = jaw_width_m(g, cand.cloud, jaw)
-        if width + 2 * jaw.clearance_m <= jaw.opening_m:
+        # nothing of the target between the fingers, from the tips to the palm: they would close on
+        # nothing (a 23-point rim arc's flying point put the TCP 5 cm over it; seed 1, 3 tries)
+        if 0.0 < width and width + 2 * jaw.clearance_m <= jaw.opening_m:
             # the fingers sweep what the jaws really open to (`_execute`'s jaw_gap_m), not the full opening
             opening = jaw_opening_m(width, jaw) if narrow else None
             out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw, opening), slide))
@@ -387,7 +393,8 @@ def choose(frame, T_base_camera, cands: list[Candidate], failures: list[tuple],
                 return Choice(cand, _with_grasp(p, t.grasp, t.turn_deg, t.width_m), p.tool, t.turn_deg, skipped)
             if not tries:
                 skipped.append(f"{where}: " + ("the jaws failed here before at every turn that fits" if tried
-                                               else "too wide for the jaws, or outside the pick area, at every turn"))
+                                               else "too wide for the jaws, outside the pick area, or not between "
+                                                    "the fingers, at every turn"))
                 continue
             best = min(tries, key=lambda t: t.blocked)
             skipped.append(f"{where}: a finger would sweep a neighbour at every turn ({best.blocked} points at least)")

@@ -439,8 +439,12 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
     success = bool(result.success)
     if success and rig.on_table(k) is False:          # None on the bench: not seen
         success, result.failure_reason = False, "placed on top of another object (stacked)"
-    if success:
-        area.take(outline(turned_about(p.cloud, p.grasp.position_m, turn_deg), p.grasp.position_m, gap_m=0.0), slot)
+    if success or result.held_at_set_down:
+        # a failed pick still holding it as the set-down began lost it over its slot, where it lies: the
+        # next object set down there was pressed onto it (a cup dropped at its slot, then a prism and a
+        # block each pressed onto the one before, up to 343 N, their seals broken; bench seed 1 scene 42)
+        area.take(outline(turned_about(p.cloud, p.grasp.position_m, turn_deg), p.grasp.position_m, gap_m=0.0), slot,
+                  placed=success)
     if run_dir is not None:
         from gripsense.pipeline.report import write_run
         write_run(run_dir / f"attempt-{index + 1:02d}", result, p, progress, rig.session)

@@ -127,11 +127,13 @@ class PlaceArea:
         grid[ij[ok, 0], ij[ok, 1]] = True
         return grid
 
-    def take(self, outline_xy: np.ndarray, slot) -> None:
+    def take(self, outline_xy: np.ndarray, slot, placed: bool = True) -> None:
+        """The outline set down at `slot` fills its cells; `placed` False: an object lost over its slot
+        (it lies there, but was not placed)."""
         cells = self._cells(outline_xy, slot)
         if cells is not None:
             self.used[cells] = True
-            self.placed += 1
+            self.placed += int(placed)
 
 
 SEEN_ABOVE_TABLE_M = 0.01     # a point this high above the table may be something standing there ...

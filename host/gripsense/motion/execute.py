@@ -15,7 +15,7 @@ import numpy as np
 
 from gripsense.arm.interface import Arm
 from gripsense.arm.pose import Pose
-from gripsense.motion.planner import PickPlan, PlanError, PlanStep, _check_line, step_moves
+from gripsense.motion.planner import PickPlan, PlanError, PlanStep, _check_joint_move, _check_line, step_moves
 from gripsense.motion.vacuum import VacuumApproachResult, vacuum_approach
 
 
@@ -76,9 +76,11 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
             lift = steps[i + 1]
             stop = report.vacuum.stop_pose
             new_lift = stop.translated(lift.pose.position_m - plan.grasp.position_m)
-            _check_line(lift.name, stop, new_lift, arm.get_joints(), arm.tool.tcp_pose(), cell)
+            q_lift, _ = _check_line(lift.name, stop, new_lift, arm.get_joints(), arm.tool.tcp_pose(), cell)
             steps[i + 1] = replace(lift, pose=new_lift)
             line_start = stop
+            steps[i + 2:] = _set_down_from_seal(steps[i + 2:], new_lift, q_lift,
+                                                float(stop.position_m[2] - plan.grasp.position_m[2]), arm, cell, say)
         else:
             # a two-speed step's sub-moves, each on the line the plan checked from line_start
             for pose, speed in step_moves(line_start, step):
@@ -103,6 +105,41 @@ def execute_plan(arm: Arm, plan: PickPlan, cell, grasp: Callable[[], bool] | Non
         i += 1
     report.outcome = "placed"
     return report
+
+
+REBASE_MIN_M = 0.0005        # a seal this close to the planned grasp height leaves the plan as it is
+REBASED_STEPS = ("transfer", "place", "retreat")
+
+
+def _set_down_from_seal(rest: list[PlanStep], lift: Pose, q_lift: np.ndarray, dz_m: float, arm: Arm, cell,
+                        say) -> list[PlanStep]:
+    """The steps after the lift, the carry and the set-down moved up by `dz_m`, how far above the
+    planned grasp the cup sealed (below it: down). The object hangs from where the cup met it, and the
+    plan set it down from the grasp the cloud gave: the realistic bench's hand-eye and depth-scale
+    errors move that by up to 5 mm and the cup descends past it, so a seal 9 mm up pressed the object
+    9 mm into the table at the place (a box crushed at 256 N; three seals broken at the set-down,
+    each object placed within 15 mm: bench seed 1, scene 42), and one below it would drop it.
+    Each moved line (and the joint move home) is checked as the planner checks it; if one fails,
+    the plan's own steps are kept, as planned and checked."""
+    if abs(dz_m) < REBASE_MIN_M:
+        return rest
+    tcp = arm.tool.tcp_pose()
+    moved, start, q = [], lift, q_lift
+    try:
+        for step in rest:
+            if step.name in REBASED_STEPS and step.motion == "linear":
+                pose = step.pose.translated([0.0, 0.0, dz_m])
+                q, _ = _check_line(step.name, start, pose, q, tcp, cell)
+                step, start = replace(step, pose=pose, joints_rad=q), pose
+            elif step.motion == "joint":
+                _check_joint_move(step.name, q, np.asarray(step.joints_rad, float), tcp, cell)
+                q = np.asarray(step.joints_rad, float)
+            moved.append(step)
+    except PlanError as exc:
+        say(f"vacuum: sealed {dz_m * 1000:+.1f} mm from the planned grasp; set down as planned ({exc})")
+        return rest
+    say(f"vacuum: sealed {dz_m * 1000:+.1f} mm from the planned grasp; the carry and set-down move with it")
+    return moved
 
 
 def _back_out(arm: Arm, plan: PickPlan, reached) -> None:

@@ -368,6 +368,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
             session.notify_lift()
         if step.name == "place":
             marks["descent"] = session.sample_count()
+            marks["descent_event"] = len(session.events)
         if step.motion == "until_seal":
             marks["seal"] = len(session.events)
             hold(True)
@@ -407,9 +408,14 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     placed = report.outcome == "placed"
     carried = result.events[marks["seal"]:marks["place"]] if marks["place"] is not None else []
     reasons = _failure(report.outcome, result, p.tool, rig.outcome(), carried)
-    if p.tool == "parallel" and placed and session.lost_while_carrying(cell.thresholds.contact_threshold_n,
-                                                                     until_sample=marks["descent"]):
+    lost_before_descent = p.tool == "parallel" and placed and session.lost_while_carrying(
+        cell.thresholds.contact_threshold_n, until_sample=marks["descent"])
+    if lost_before_descent:
         reasons.append(REASON_LEFT_JAWS)
+    if placed and marks["descent"] is not None:
+        before_descent = result.events[marks["seal"]:marks["descent_event"]]
+        result.held_at_set_down = not (lost_before_descent or
+                                       any(e["kind"] == "vacuum_leak" for e in before_descent))
     result.success = placed and not reasons
     if reasons:
         result.failure_reason = "; ".join(reasons)

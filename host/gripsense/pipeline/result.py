@@ -34,6 +34,10 @@ class PickResult:
     dry_run: bool = False                   # planned only: nothing moved (`pick --dry-run`)
     hardware_fault: bool = False            # the pick stopped on a HardwareError (exit status 3)
     board_status: dict | None = None        # the board's board_status at the start (bench): reset cause, settings source
+    # The gripper still held the object when the set-down descent began (the host's own sensing: the
+    # jaws' forces, the cup's seal; None: the arm never got there). A failed pick that held it then
+    # lost it over its slot, where it lies (`clear` keeps that slot taken).
+    held_at_set_down: bool | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
