@@ -8,6 +8,7 @@ import pytest
 from gripsense.arm.pose import Pose
 from gripsense.clearing.choose import BLOCKING_POINTS, Candidate, jaw_tries, jaw_width_m, jaws_blocked
 from gripsense.clearing.place import GAP_M, PlaceArea, outline
+from gripsense.clearing.scene import clearing_cell_path
 from gripsense.config.cell import load_cell
 from gripsense.grasp.fit import JawGeometry
 from gripsense.world.world import down_rotation
@@ -80,6 +81,17 @@ def test_the_place_area_packs_side_by_side_without_overlap_until_full():
     gaps = [np.hypot(*(a - b)) for i, a in enumerate(placed) for b in placed[:i]]
     assert min(gaps) >= 2 * 0.04 + GAP_M - 0.006          # never stacked, never touching (raster: one cell)
     assert all(area.contains(s) for s in placed)
+
+
+def test_a_slot_whose_object_was_lost_over_it_is_taken_but_not_counted_placed():
+    area = PlaceArea(load_cell(clearing_cell_path()))
+    box = outline(_block((0.0, 0.0, 0.02), (0.03, 0.02, 0.02)), np.zeros(3), gap_m=0.0)
+    first = area.find_slot(box)
+    area.take(box, first, placed=False)
+    assert area.placed == 0
+    second = area.find_slot(box)
+    assert second is not None and np.hypot(*(np.asarray(second)[:2] - np.asarray(first)[:2])) >= 0.04, \
+        "the next object is not set down onto the one lost there"
 
 
 def test_restart_judge_watches_the_target_from_where_it_was_moved():

@@ -32,6 +32,7 @@ def test_pick_sim_places_each_object_with_the_right_tool(name, tmp_path, capsys)
     assert {p.name for p in run.iterdir()} >= {"report.json", "forces.csv", "pressure.csv", "mask.png",
                                                "cloud.png", "forces.png", "log.txt"}
     assert json.loads((run / "report.json").read_text())["success"] is True
+    assert out["held_at_set_down"] is True
 
 
 def test_compensation_is_what_lifts_a_heavy_slippery_bottle(capsys):
@@ -42,6 +43,8 @@ def test_compensation_is_what_lifts_a_heavy_slippery_bottle(capsys):
     assert "slip_detected" in kinds and "compensation_applied" in kinds
     assert not without.success
     assert "compensation_applied" not in [e["kind"] for e in without.events]
+    assert with_comp.held_at_set_down is True
+    assert without.held_at_set_down is False, "lost before the set-down: it does not lie at the place"
 
 
 def test_the_force_trace_is_readable_by_slip_analyze(tmp_path, capsys):

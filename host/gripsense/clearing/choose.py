@@ -28,6 +28,10 @@ from gripsense.perception.pointcloud import object_cloud, voxel_downsample
 
 MODES = ("both", "jaw", "cup")            # the tools a run may use (the ablations: jaw only, cup only)
 MEMORY_RADIUS_M = 0.03                    # a failure here counts for the object found here next time
+# a colour part smaller than the depth segmenter's smallest object is no object (a paper cup's rim
+# arc, 62 px, cut off its inside by the colour edge, was tried and the jaws closed on nothing; seed 1)
+COLOUR_PART_MIN_PX = DepthSegmentParams().min_area_px
+WIDTH_PERCENTILE = 0.5                    # `pads_above_middle`: a target's width across, as `grasp.fit` takes it
 AREA_SLACK_M = 0.02                       # an object whose middle is this far outside the pick area is still a candidate
 CHROMA_EDGE = 0.15                        # rg-chromaticity gradient (3x3 Sobel, 5 px blur: ~4x a step of 0.04)
 CHROMA_DARK = 30.0                        # added to r + g + b: near-black pixels' chromaticity is noise
@@ -75,10 +79,6 @@ class Candidate:
 # hidden by a neighbour, or split in two by it, read 2.2-8.0 cm long in one run (its short extent
 # 1.0-1.1 cm, its top 1.1-1.2 cm, its colour within 0.01)
 LOOK_TOLERANCE = np.array([0.04, 0.04, np.inf, 0.015, 0.02])
-COLOUR_PART_MIN_PX = DepthSegmentParams().min_area_px   # a colour part smaller than the depth segmenter's
-                             # smallest object is no object (a paper cup's rim arc, 62 px, cut off its
-                             # inside by the colour edge, was tried and the jaws closed on nothing; seed 1)
-WIDTH_PERCENTILE = 0.5        # `pads_above_middle`: a target's width across, between the planner's percentiles (`grasp.fit`)
 LOOK_RADIUS_M = 0.12         # ... within this of where it failed (a drop off the lift lands near; a twin further off is another)
 
 

@@ -141,11 +141,20 @@ SEEN_MIN_POINTS = 4           # ... where this many cells of its 3 x 3 neighbour
 
 
 def seen_above_table(frame, T_base_camera) -> np.ndarray:
-    """Base-frame points of everything the capture shows standing on the table (voxelled)."""
+    """Base-frame points of everything the capture shows standing on the table (voxelled): more
+    than SEEN_ABOVE_TABLE_M above the table's plane as this frame sees it (`depth_segment`'s RANSAC
+    plane and heights), not above the base frame's z = 0. The realistic bench's hand-eye, depth-scale
+    and table-height errors tilt and lift the bare table in the base frame by up to about 1 cm at
+    the frame's far side: on seed 1's scene 40, 2903 of the place areas' 4948 cells read "standing",
+    and a box and a drawn box found no room in areas holding four objects."""
     from gripsense.pipeline.perceive import CLOUD_VOXEL_M
+    from gripsense.perception.depth_segment import DepthSegmentParams, table_heights, table_plane
     from gripsense.perception.pointcloud import object_cloud, voxel_downsample
-    pts = object_cloud(frame, np.isfinite(frame.depth_m) & (frame.depth_m > 0), T_base_camera)
-    return voxel_downsample(pts[pts[:, 2] > SEEN_ABOVE_TABLE_M], CLOUD_VOXEL_M)
+    params = DepthSegmentParams()
+    heights = table_heights(frame, params, table_plane(frame, params))
+    with np.errstate(invalid="ignore"):
+        standing = np.isfinite(heights) & (heights > SEEN_ABOVE_TABLE_M)
+    return voxel_downsample(object_cloud(frame, standing, T_base_camera), CLOUD_VOXEL_M)
 
 
 def outline(cloud: np.ndarray, grasp_xy, gap_m: float = GAP_M) -> np.ndarray:

@@ -115,12 +115,12 @@ def _set_down_from_seal(rest: list[PlanStep], lift: Pose, q_lift: np.ndarray, dz
                         say) -> list[PlanStep]:
     """The steps after the lift, the carry and the set-down moved up by `dz_m`, how far above the
     planned grasp the cup sealed (below it: down). The object hangs from where the cup met it, and the
-    plan set it down from the grasp the cloud gave: the realistic bench's hand-eye and depth-scale
-    errors move that by up to 5 mm and the cup descends past it, so a seal 9 mm up pressed the object
-    9 mm into the table at the place (a box crushed at 256 N; three seals broken at the set-down,
-    each object placed within 15 mm: bench seed 1, scene 42), and one below it would drop it.
-    Each moved line (and the joint move home) is checked as the planner checks it; if one fails,
-    the plan's own steps are kept, as planned and checked."""
+    plan set it down from the grasp the cloud gave, whose height the realistic bench's hand-eye and
+    depth-scale errors move by up to 5 mm; the cup goes past it until it seals. The set-down was off
+    by as much: on seeds 0 and 1's clearing tables the seals lay -4.7 to +5.6 mm from the planned
+    grasp, and with the 5 mm release clearance a seal over 5 mm up presses the object into the table,
+    one below drops it from that much higher. Each moved line (and the joint move home) is checked
+    as the planner checks it; if one fails, the plan's own steps are kept, as planned and checked."""
     if abs(dz_m) < REBASE_MIN_M:
         return rest
     tcp = arm.tool.tcp_pose()
