@@ -67,6 +67,11 @@ def test_a_grasp_with_nothing_of_the_target_between_the_fingers_is_no_jaw_grasp(
     assert jaw_tries(high, cand, np.zeros((0, 3)), JAW, []) == []
     low = SimpleNamespace(grasp=_down(0.3, 0.0, 0.09))
     assert jaw_tries(low, cand, np.zeros((0, 3)), JAW, []), "the fingers round it close on it"
+    # a 22-point piece of a pen, 2 of its points (stray, high) between the fingers
+    piece = np.vstack([_block((0.3, 0.0, 0.005), (0.009, 0.003, 0.0)), [[0.3, 0.0, 0.20], [0.3, 0.002, 0.201]]])
+    assert len(piece) >= 20
+    stray = Candidate(1, np.zeros((2, 2), bool), piece, 0.2, np.array([0.3, 0.0]))
+    assert jaw_tries(SimpleNamespace(grasp=_down(0.3, 0.0, 0.21)), stray, np.zeros((0, 3)), JAW, []) == []
 
 
 def test_the_place_area_packs_side_by_side_without_overlap_until_full():

@@ -208,10 +208,17 @@ def jaw_width_m(grasp, cloud: np.ndarray, jaw) -> float:
     the tips up to the palm (the open fingers pass all of it coming down), across y. Only the pads'
     own band would see nothing of a box seen from above (its top lies above the pads), and a
     width of 0 fits any turn: the fingers then came down on a box longer than the opening."""
+    band = _between_fingers(grasp, cloud, jaw)
+    return float(2 * np.max(np.abs(band[:, 1]))) if len(band) else 0.0
+
+
+def _between_fingers(grasp, cloud: np.ndarray, jaw) -> np.ndarray:
+    """The target's points (TCP frame) between the fingers at `grasp`: across the pads' width, from
+    the tips up to the palm."""
     local = grasp.inverse().apply(cloud)
     tip = jaw.pad_height_m / 2 + jaw.tip_below_pad_m
     band = (np.abs(local[:, 0]) <= jaw.pad_width_m / 2) & (local[:, 2] <= tip) & (local[:, 2] >= -jaw.palm_above_tcp_m)
-    return float(2 * np.max(np.abs(local[band, 1]))) if band.any() else 0.0
+    return local[band]
 
 
 def _turned(grasp, deg: float):
@@ -288,10 +295,13 @@ def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_ya
             if inside is None:
                 continue
             g, slide = inside
+        # hardly anything of the target between the fingers, from the tips to the palm: they would
+        # close on nothing (a 23-point rim arc's flying point put the TCP 5 cm over it, 3 tries; a
+        # 22-point piece of a pen had 1 point there, the TCP 21 cm up; seed 1)
+        if len(_between_fingers(g, cand.cloud, jaw)) < MIN_BAND_POINTS:
+            continue
         width = jaw_width_m(g, cand.cloud, jaw)
-        # nothing of the target between the fingers, from the tips to the palm: they would close on
-        # nothing (a 23-point rim arc's flying point put the TCP 5 cm over it; seed 1, 3 tries)
-        if 0.0 < width and width + 2 * jaw.clearance_m <= jaw.opening_m:
+        if width + 2 * jaw.clearance_m <= jaw.opening_m:
             # the fingers sweep what the jaws really open to (`_execute`'s jaw_gap_m), not the full opening
             opening = jaw_opening_m(width, jaw) if narrow else None
             out.append(JawTry(g, deg, width, jaws_blocked(g, width, others, jaw, opening), slide))
