@@ -208,7 +208,11 @@ def jaw_width_m(grasp, cloud: np.ndarray, jaw) -> float:
     the tips up to the palm (the open fingers pass all of it coming down), across y. Only the pads'
     own band would see nothing of a box seen from above (its top lies above the pads), and a
     width of 0 fits any turn: the fingers then came down on a box longer than the opening."""
-    band = _between_fingers(grasp, cloud, jaw)
+    return _band_width_m(_between_fingers(grasp, cloud, jaw))
+
+
+def _band_width_m(band: np.ndarray) -> float:
+    """Twice the farthest of `band`'s points (TCP frame) from the closing axis' centre; 0 for none."""
     return float(2 * np.max(np.abs(band[:, 1]))) if len(band) else 0.0
 
 
@@ -298,9 +302,10 @@ def jaw_tries(p: Perception, cand: Candidate, others: np.ndarray, jaw, failed_ya
         # hardly anything of the target between the fingers, from the tips to the palm: they would
         # close on nothing (a 23-point rim arc's flying point put the TCP 5 cm over it, 3 tries; a
         # 22-point piece of a pen had 1 point there, the TCP 21 cm up; seed 1)
-        if len(_between_fingers(g, cand.cloud, jaw)) < MIN_BAND_POINTS:
+        band = _between_fingers(g, cand.cloud, jaw)
+        if len(band) < MIN_BAND_POINTS:
             continue
-        width = jaw_width_m(g, cand.cloud, jaw)
+        width = _band_width_m(band)
         if width + 2 * jaw.clearance_m <= jaw.opening_m:
             # the fingers sweep what the jaws really open to (`_execute`'s jaw_gap_m), not the full opening
             opening = jaw_opening_m(width, jaw) if narrow else None
