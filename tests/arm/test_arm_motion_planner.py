@@ -62,6 +62,22 @@ def test_parallel_plan_has_the_papers_sequence_and_geometry():
     assert plan.checked_poses > 50
 
 
+def test_a_clearing_lift_rises_straight_to_the_carry_height_before_it_moves_across():
+    # A bottle gripped 11 cm up hangs 11 cm under the TCP: carried at 0.26 m it clears a block
+    # standing beside it, but only once there. The lift of lift_height_m ended at 0.21 m, and the
+    # transfer rose on the diagonal from there, sweeping the block (clearing bench seed 1 scene 2).
+    from dataclasses import replace
+    cell = replace(CELL, motion=replace(CELL.motion, transfer_height_m=0.26))
+    grasp = Pose.from_rpy_deg([0.28, 0.05, 0.11], [180, 0, 20])
+    plain = plan_pick(grasp, "parallel", cell)
+    np.testing.assert_allclose(plain.step("lift").pose.position_m, grasp.position_m + [0, 0, cell.motion.lift_height_m])
+    plan = plan_pick(grasp, "parallel", cell, lift_to_carry=True)
+    assert plan.names == SEQUENCE
+    lift, transfer = plan.step("lift").pose, plan.step("transfer").pose
+    np.testing.assert_allclose(lift.position_m, [0.28, 0.05, 0.26], atol=1e-12)       # straight up over the grasp
+    assert transfer.position_m[2] == pytest.approx(lift.position_m[2])                  # then level across
+
+
 def test_the_jaws_retreat_past_a_tall_objects_top_before_the_move_home():
     # A bottle gripped 111 mm above its base with its cap at 210 mm: the cell's 80 mm retreat leaves
     # the finger tips (25 mm below the TCP) around its neck, and the joint move home sweeps them

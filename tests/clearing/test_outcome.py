@@ -164,6 +164,31 @@ def test_a_crushed_object_is_passed_over_and_never_tried_again():
     assert said == ["passed over: box: crushed in an earlier attempt, left where it lies"]
 
 
+def test_the_judged_object_is_the_one_the_grasp_is_aimed_at_not_the_masks_larger_part():
+    """A wooden block standing on a box of its colour reads as one mask, mostly box; the grasp
+    takes the block. The world must judge the block: judged on the box (untouched, so "placed"),
+    the carried block counted as dropped outside the place area (bench seed 1 scene 0)."""
+    from gripsense.arm.pose import Pose
+    from gripsense.camera.frame import Frame, Intrinsics
+    from gripsense.clearing.loop import _which
+    K = Intrinsics(width=40, height=40, fx=100.0, fy=100.0, cx=20.0, cy=20.0)   # 4 mm a pixel at 40 cm
+    depth = np.full((40, 40), 0.40, np.float32)
+    frame = Frame(np.zeros((40, 40, 3), np.uint8), depth, K)
+    T = np.diag([1.0, -1.0, -1.0, 1.0])
+    T[2, 3] = 0.40                                                   # looking straight down from 40 cm
+    owner = np.ones((40, 40), int)
+    owner[:, 30:] = 2                                                # the block's pixels: a quarter of the mask
+    mask = np.ones((40, 40), bool)
+    rig = SimpleNamespace(order=[0, 1])
+    assert _which(owner, mask, rig) == 0, "by the mask alone: its larger part, the box"
+    u = 35                                                           # over the block's pixels
+    at = [(u - K.cx) * 0.40 / K.fx, 0.0, 0.0]
+    down = Pose.from_rpy_deg(at, [180, 0, 0])
+    assert _which(owner, mask, rig, (frame, T, down)) == 1
+    away = Pose.from_rpy_deg([0.5, 0.5, 0.0], [180, 0, 0])           # aimed at none of the mask's points
+    assert _which(owner, mask, rig, (frame, T, away)) == 0
+
+
 def test_the_attempt_is_judged_once_the_placed_object_has_come_to_rest():
     """A ball still rolling when the arm is back is judged where it stops, on the run's clock."""
     from contextlib import ExitStack

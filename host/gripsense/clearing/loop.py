@@ -178,7 +178,8 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
         if choice is None:
             result.stopped_because = f"none of the {len(cands)} objects left can be tried ({opts.mode})"
             return
-        k = _which(owner, choice.candidate.mask, rig) if ids is None else ids[cands.index(choice.candidate)]
+        k = (_which(owner, choice.candidate.mask, rig, (frame, T, choice.perception.grasp)) if ids is None
+             else ids[cands.index(choice.candidate)])
         gap = jaw_gap_m(choice, cell) if narrow else None
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
         carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
@@ -290,7 +291,7 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
             return None
         try:
             plan_pick(p.grasp, p.tool, attempt_cell(cell, (*slot, 0.0), carry_z), place_position_m=(*slot, 0.0),
-                      object_top_z_m=top, object_base_z_m=base_z, place_turn_deg=turn_deg)
+                      object_top_z_m=top, object_base_z_m=base_z, place_turn_deg=turn_deg, lift_to_carry=True)
         except PlanError as exc:
             if exc.pose not in PLACE_STEPS:
                 return slot
@@ -394,13 +395,44 @@ def _not_crushed(cands: list, owner: np.ndarray, rig, state: _State, say) -> lis
     return keep
 
 
-def _which(owner: np.ndarray, mask: np.ndarray, rig) -> int:
-    """The scene object the chosen mask shows (the world's truth: which body the pixels hit), for the judge."""
+AIM_RADIUS_M = 0.015         # `_which`: the mask's points this near the grasp's approach line are what it is aimed at
+
+
+def _which(owner: np.ndarray, mask: np.ndarray, rig, aim=None) -> int:
+    """The scene object the chosen mask shows (the world's truth: which body the pixels hit), for the judge.
+
+    `aim` (frame, T_base_camera, grasp Pose): the object the grasp is aimed at, of the mask's pixels
+    whose points lie within AIM_RADIUS_M of its approach line, where any do. A mask over two objects
+    (a wooden block standing on a box of its colour) holds more of the one below, while the grasp
+    takes the top one: the box was judged (untouched: "placed") and the block, carried to the place
+    area, counted as dropped outside (bench seed 1 scene 0, and most of that run's 44 "outside")."""
     hits = owner[mask]
+    if aim is not None:
+        near = _near_approach(mask, *aim)
+        if near is not None and np.any(owner[near] > 0):
+            hits = owner[near]
     hits = hits[hits > 0]
     if len(hits) == 0:
         raise InputError("the chosen mask shows no object in the world: the segmenter and the world disagree")
     return rig.order[int(np.bincount(hits).argmax()) - 1]
+
+
+def _near_approach(mask: np.ndarray, frame, T_base_camera: np.ndarray, grasp) -> np.ndarray | None:
+    """The pixels of `mask` whose points (the frame's depth, in the base frame) lie within
+    AIM_RADIUS_M of the grasp's approach line (through its position, along its TCP z); None when none do."""
+    from gripsense.perception.pointcloud import deproject, transform_points
+    with np.errstate(invalid="ignore"):
+        valid = mask & np.isfinite(frame.depth_m) & (frame.depth_m > 0)
+    pts = transform_points(T_base_camera, deproject(frame.depth_m, valid, frame.intrinsics))
+    a = grasp.rotation.as_matrix()[:, 2]
+    d = pts - np.asarray(grasp.position_m, float)
+    off = np.linalg.norm(d - np.outer(d @ a, a), axis=1)
+    if not np.any(off <= AIM_RADIUS_M):
+        return None
+    near = np.zeros_like(valid)
+    v, u = np.nonzero(valid)
+    near[v[off <= AIM_RADIUS_M], u[off <= AIM_RADIUS_M]] = True
+    return near
 
 
 def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
@@ -425,7 +457,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
         result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
         result.grasp_pose["place_turn_deg"] = float(turn_deg)
         _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m, jaw_gap_m=gap_m,
-                 place_turn_deg=turn_deg)
+                 place_turn_deg=turn_deg, lift_to_carry=True)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)

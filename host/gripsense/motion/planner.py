@@ -178,7 +178,8 @@ def _check_joint_move(name: str, q_from: np.ndarray, q_to: np.ndarray, tcp: Pose
 
 def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
               object_base_z_m: float = 0.0, start_joints_rad=None, use_symmetry: bool = True,
-              object_top_z_m: float | None = None, place_turn_deg: float = 0.0) -> PickPlan:
+              object_top_z_m: float | None = None, place_turn_deg: float = 0.0,
+              lift_to_carry: bool = False) -> PickPlan:
     """Plan a pick of an object grasped at `grasp` (TCP pose of `tool`, base frame) and its placing.
 
     With `use_symmetry`, a grasp that cannot be planned is retried turned about its approach
@@ -195,7 +196,8 @@ def plan_pick(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
             variant = grasp if turn == 0.0 else Pose(grasp.position_m, grasp.rotation * Rotation.from_euler("z", turn, degrees=True))
             try:
                 plan = plan_pick_exact(variant, tool, cell, place_position_m, object_base_z_m, start_joints_rad,
-                                       object_top_z_m, place_turn_deg, lower_waypoint=lower)
+                                       object_top_z_m, place_turn_deg, lower_waypoint=lower,
+                                       lift_to_carry=lift_to_carry)
             except PlanError as exc:
                 first_error = first_error or exc
                 at_waypoint |= exc.pose == "waypoint"
@@ -276,7 +278,7 @@ def _reachable_waypoint(waypoint: Pose, pregrasp: Pose, tcp: Pose, cell: CellCon
 def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=None,
                     object_base_z_m: float = 0.0, start_joints_rad=None,
                     object_top_z_m: float | None = None, place_turn_deg: float = 0.0,
-                    lower_waypoint: bool = False) -> PickPlan:
+                    lower_waypoint: bool = False, lift_to_carry: bool = False) -> PickPlan:
     """Plan a pick of an object grasped exactly at `grasp` (TCP pose of `tool`, base frame).
 
     `grasp`: for the parallel jaw the TCP between the fingertips at the grasp; for the vacuum
@@ -289,8 +291,9 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
     the place area so; 0: carried without turning) and keeps that to the retreat. `object_top_z_m` (the object's top as seen,
     base frame): the jaws' retreat is long enough for their tips to clear it by
     RETREAT_TOP_CLEARANCE_M. `lower_waypoint`: a waypoint the arm does not reach at the cell's
-    height is lowered towards the pre-grasp (`_reachable_waypoint`). Raises PlanError naming the
-    failing pose.
+    height is lowered towards the pre-grasp (`_reachable_waypoint`). `lift_to_carry` (clearing):
+    the lift rises straight to the carry height (where the arm can), not by lift_height_m only.
+    Raises PlanError naming the failing pose.
     """
     tool_cfg = cell.tool(tool)
     tcp = tool_cfg.tcp_pose()
@@ -319,9 +322,16 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
                               max(m.waypoint_height_m, pregrasp.position_m[2])]), grasp.rotation)
     if lower_waypoint:
         waypoint = _reachable_waypoint(waypoint, pregrasp, tcp, cell, notes)
-    lift = grasp.translated([0.0, 0.0, m.lift_height_m])
-    carry_z = max(m.transfer_height_m, lift.position_m[2], place_pose.position_m[2] + m.lift_height_m)
+    plain_lift = grasp.translated([0.0, 0.0, m.lift_height_m])
+    carry_z = max(m.transfer_height_m, plain_lift.position_m[2], place_pose.position_m[2] + m.lift_height_m)
     transfer = Pose(np.array([place_pose.position_m[0], place_pose.position_m[1], carry_z]), place_rotation)
+    # `lift_to_carry` (clearing): the lift goes straight up to the carry height, so the carry
+    # crosses the table level. A transfer rising on the diagonal from a lift of lift_height_m was
+    # still low over the pick area: a bottle hanging 11 cm under the TCP swept a block standing
+    # 10 cm away off the table (clearing bench seed 1 scene 2), though the carry height cleared it
+    # by 3 cm. A lone object (`pick`) has nothing beside it: its lift stays the paper's.
+    lift = (plain_lift if not lift_to_carry or carry_z <= plain_lift.position_m[2] + 1e-9
+            else grasp.translated([0.0, 0.0, carry_z - float(grasp.position_m[2])]))
     retreat_m = m.retreat_offset_m
     if tool == "parallel" and object_top_z_m is not None:
         # the top above the TCP at the place, reached along the approach's vertical component
@@ -372,8 +382,19 @@ def plan_pick_exact(grasp: Pose, tool: str, cell: CellConfig, place_position_m=N
         if name == "retreat" and retreat_m > m.retreat_offset_m:
             pose, q, n = _reachable_retreat(place_pose, retreat_m, steps[-1], tcp, cell, notes)
         else:
-            _check_pose(name, pose, tcp, cell)
-            q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
+            try:
+                _check_pose(name, pose, tcp, cell)
+                q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
+            except PlanError as exc:
+                if name != "lift" or pose is plain_lift:
+                    raise
+                # the arm does not rise straight to the carry height here: the plain lift, the carry
+                # rising from it on the diagonal (as before the rule above)
+                notes.append(f"lift {m.lift_height_m * 1000:.0f} mm only, the carry rising from there on the "
+                             f"diagonal: the lift to the carry height is refused ({exc})")
+                pose = plain_lift
+                _check_pose(name, pose, tcp, cell)
+                q, n = _check_line(name, steps[-1].pose, pose, steps[-1].joints_rad, tcp, cell)
         checked += n
         step = PlanStep(name, pose, q, motion, speed)
         if motion == "linear" and name in slow_parts:

@@ -282,7 +282,7 @@ def object_top_z_m(p: Perception) -> float | None:
 
 
 def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, object_base_z_m: float = 0.0,
-             jaw_gap_m: float | None = None, place_turn_deg: float = 0.0):
+             jaw_gap_m: float | None = None, place_turn_deg: float = 0.0, lift_to_carry: bool = False):
     """Plan the pick and, unless a dry run, carry it out; returns the plan (None when none was found).
 
     `object_base_z_m`: the height of what the object rests on (0: the table); it is set down at
@@ -290,7 +290,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
     `jaw_gap_m` (clearing: `gripper.jaw_opening_m`): the jaws come down open to this gap and
     release to it (`_preopen_angle`, sent as the pre-grasp move starts); None (`pick`): the board's
     own open angle. `place_turn_deg` (clearing): the object is turned this far about the vertical
-    in the carry (`plan_pick`)."""
+    in the carry (`plan_pick`); `lift_to_carry` (clearing): the lift rises straight to the carry
+    height, over the other objects (`plan_pick`)."""
     from gripsense.motion.execute import execute_plan
     from gripsense.motion.planner import plan_pick
     from gripsense.pipeline.gripper import GripperSession
@@ -298,7 +299,8 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         try:
             top_z = object_top_z_m(p)
             plan = plan_pick(p.grasp, p.tool, cell, place_position_m=cell.place.position_m, object_top_z_m=top_z,
-                             object_base_z_m=object_base_z_m, place_turn_deg=place_turn_deg)
+                             object_base_z_m=object_base_z_m, place_turn_deg=place_turn_deg,
+                             lift_to_carry=lift_to_carry)
         except PlanError as exc:
             result.failure_reason = str(exc)
             progress(str(exc))
