@@ -266,6 +266,22 @@ def test_the_carry_is_high_enough_for_the_hanging_object_to_clear_what_is_left()
     assert carry_height_m(SimpleNamespace(perception=p), [tower], 0.0, cell) == pytest.approx(ceiling)
 
 
+def test_the_lift_rises_to_the_carry_height_only_where_a_neighbour_stands_in_the_way():
+    """Seed 1 scene 2: a wooden block standing 16 cm high beside a bottle held 11 cm up. After the
+    cell's 10 cm lift the bottle's bottom is 10 cm up, and the carry rising on the diagonal from
+    there swept the block off the table. Beside low objects the plain lift clears them."""
+    from gripsense.clearing.loop import lift_to_carry
+    from gripsense.config.cell import load_cell
+    cell = load_cell(None)
+    block = SimpleNamespace(top_z_m=0.162)
+    low = SimpleNamespace(top_z_m=0.05)
+    assert lift_to_carry([low, block], 0.0, cell)
+    assert not lift_to_carry([low], 0.0, cell)
+    assert not lift_to_carry([], 0.0, cell)
+    # lifted off a 6 cm pile, its bottom is 16 cm up after the lift: a 10 cm neighbour is cleared
+    assert not lift_to_carry([SimpleNamespace(top_z_m=0.10)], 0.06, cell)
+
+
 def test_once_the_first_place_area_is_full_the_next_slot_is_in_the_second():
     """The clearing cell's second place area (`more_positions_m`, beside the pick area's other edge):
     packed from its own far corner once the first has no room; both count as a place area."""

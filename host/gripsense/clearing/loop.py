@@ -182,8 +182,10 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
              else ids[cands.index(choice.candidate)])
         gap = jaw_gap_m(choice, cell) if narrow else None
         base_z = support_height_m(support_ring(frame, choice.candidate.mask, T), choice.perception.cloud)
-        carry_z = carry_height_m(choice, [c for c in cands if c is not choice.candidate], base_z, cell)
-        found = _turned_slot(state.area, choice, gap, seen_above_table(frame, T), base_z, carry_z, cell, say)
+        others = [c for c in cands if c is not choice.candidate]
+        carry_z = carry_height_m(choice, others, base_z, cell)
+        rise = lift_to_carry(others, base_z, cell)
+        found = _turned_slot(state.area, choice, gap, seen_above_table(frame, T), base_z, carry_z, cell, say, rise)
         if found is None:
             state.no_room.append(choice.candidate.middle_xy)
             say(f"passed over: {rig.scene.objects[k].name}: no room for it in a place area the arm can carry it to, "
@@ -191,7 +193,7 @@ def _clear_steps(rig, cell, opts: ClearOptions, result: ClearResult, state: _Sta
             continue
         slot, turn = found
         attempt = _attempt(rig, choice, k, slot, state.area, popts, result.attempts, run_dir, base_z, carry_z, gap,
-                           turn)
+                           turn, rise)
         if not attempt.success:
             # remembered, so the next choice differs (a grasp the planner refused too)
             state.failures.append((choice.candidate.middle_xy, choice.tool, choice.turn_deg, not attempt.unplanned,
@@ -236,6 +238,17 @@ def carry_height_m(choice: ch.Choice, others: list, base_z_m: float, cell) -> fl
     return float(min(max(cell.motion.transfer_height_m, tallest + hang + CARRY_CLEARANCE_M), ceiling))
 
 
+def lift_to_carry(others: list, base_z_m: float, cell) -> bool:
+    """Does the lift rise straight to the carry height (`plan_pick`'s lift_to_carry)? Where another
+    object's top (`Candidate.top_z_m`) comes within CARRY_CLEARANCE_M of the carried object's bottom
+    after the cell's plain lift (its base raised by lift_height_m): the carry rising on the diagonal
+    from there would sweep it. A bottle held 11 cm up swept a wooden block standing 10 cm away off
+    the table so (seed 1 scene 2). Not always: the straight rise is the longer path, and over 38 of
+    seed 1's tables it cost 9 picks/hour for the same objects cleared."""
+    tallest = max((c.top_z_m for c in others), default=0.0)
+    return tallest + CARRY_CLEARANCE_M > base_z_m + cell.motion.lift_height_m
+
+
 SLOT_PLANS = 4               # slots whose carry the planner refuses before an object has "no room"
 PLACE_STEPS = ("transfer", "place", "retreat", "initial")   # plan steps a slot decides (the rest: the grasp)
 REFUSED_NEAR_M = 0.03        # slots this near one the planner refused are passed over too (the same line's trouble)
@@ -249,12 +262,13 @@ REFUSED_NEAR_M = 0.03        # slots this near one the planner refused are passe
 PLACE_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0)
 
 
-def _turned_slot(area: PlaceArea, choice: ch.Choice, gap_m, seen, base_z: float, carry_z: float, cell, say):
+def _turned_slot(area: PlaceArea, choice: ch.Choice, gap_m, seen, base_z: float, carry_z: float, cell, say,
+                 rise: bool = False):
     """(slot, turn) of the first turn of PLACE_TURNS_DEG with a plannable slot (`_plannable_slot`)
     for the object turned so; None when no turn has one."""
     for turn in PLACE_TURNS_DEG:
         own, fingers = _footprint(choice, cell, gap_m, turn)
-        slot = _plannable_slot(area, choice, own, fingers, seen, base_z, carry_z, cell, say, turn)
+        slot = _plannable_slot(area, choice, own, fingers, seen, base_z, carry_z, cell, say, turn, rise)
         if slot is not None:
             if turn:
                 say(f"turned {turn:g} deg in the carry: no room for it as it lies")
@@ -263,9 +277,10 @@ def _turned_slot(area: PlaceArea, choice: ch.Choice, gap_m, seen, base_z: float,
 
 
 def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base_z: float, carry_z: float, cell, say,
-                    turn_deg: float = 0.0):
+                    turn_deg: float = 0.0, rise: bool = False):
     """The first free slot the arm reaches (`slot_reachable`) and the planner plans the carry to,
-    the object turned `turn_deg` in the carry (`own`, `fingers`: its footprint so turned);
+    the object turned `turn_deg` in the carry (`own`, `fingers`: its footprint so turned), the lift
+    straight to the carry height where `rise` (`lift_to_carry`);
     None when there is none within SLOT_PLANS refusals. A refusal at a place step (a singularity on
     the line to a slot the inverse kinematics reaches at both ends: bench scene 8's box by the cup)
     is the slot's fault, not the grasp's: it is not remembered as a failure of the object or tool,
@@ -291,7 +306,7 @@ def _plannable_slot(area: PlaceArea, choice: ch.Choice, own, fingers, seen, base
             return None
         try:
             plan_pick(p.grasp, p.tool, attempt_cell(cell, (*slot, 0.0), carry_z), place_position_m=(*slot, 0.0),
-                      object_top_z_m=top, object_base_z_m=base_z, place_turn_deg=turn_deg, lift_to_carry=True)
+                      object_top_z_m=top, object_base_z_m=base_z, place_turn_deg=turn_deg, lift_to_carry=rise)
         except PlanError as exc:
             if exc.pose not in PLACE_STEPS:
                 return slot
@@ -437,11 +452,11 @@ def _near_approach(mask: np.ndarray, frame, T_base_camera: np.ndarray, grasp) ->
 
 def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index: int, run_dir,
              base_z_m: float = 0.0, carry_z_m: float | None = None, gap_m: float | None = None,
-             turn_deg: float = 0.0) -> Attempt:
+             turn_deg: float = 0.0, rise: bool = False) -> Attempt:
     """One pick of scene object k with the chosen grasp, set down at `slot`: at the grasp's height
     above `base_z_m` (what it rests on, `place.support_height_m`), so it meets the table there; the
     jaws open to `gap_m` (None: the board's own open angle); turned `turn_deg` about the vertical
-    in the carry."""
+    in the carry; `rise`: the lift goes straight up to the carry height (`lift_to_carry`)."""
     p = choice.perception
     # its middle comes to rest where it lay from the grasp, turned with it about the TCP's vertical
     rest_xy = turned_about(choice.candidate.middle_xy, p.grasp.position_m, turn_deg) \
@@ -457,7 +472,7 @@ def _attempt(rig, choice: ch.Choice, k: int, slot, area: PlaceArea, popts, index
         result.grasp_pose["carry_height_m"] = round(rig.cell.motion.transfer_height_m, 4)
         result.grasp_pose["place_turn_deg"] = float(turn_deg)
         _execute(rig, rig.cell, p, popts, result, progress, object_base_z_m=base_z_m, jaw_gap_m=gap_m,
-                 place_turn_deg=turn_deg, lift_to_carry=True)
+                 place_turn_deg=turn_deg, lift_to_carry=rise)
     except GripsenseError as exc:
         result.failure_reason = str(exc)
         result.hardware_fault = isinstance(exc, HardwareError)
