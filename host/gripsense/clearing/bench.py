@@ -20,7 +20,6 @@ import io
 import json
 import math
 import os
-import signal
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,11 +101,6 @@ def _run_task(task: tuple[int, str, _Params]) -> tuple[dict, list[dict]]:
     return row, attempts
 
 
-def _ignore_sigint() -> None:
-    # Ctrl-C reaches the whole process group: the parent stops the workers and keeps what finished
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _results(tasks: list, jobs: int):
     """(row, attempts) of each task as it ends: here one after another, or in `jobs` worker processes."""
     if jobs <= 1 or len(tasks) <= 1:
@@ -114,7 +108,9 @@ def _results(tasks: list, jobs: int):
         return
     import multiprocessing
     # spawn: a fresh interpreter per worker (nothing of MuJoCo or the board emulator forked from here)
-    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), initializer=_ignore_sigint)
+    from gripsense.workers import init_worker
+    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), initializer=init_worker,
+                                                     initargs=(os.getpid(),))
     try:
         yield from pool.imap_unordered(_run_task, tasks)
         pool.close()

@@ -243,8 +243,8 @@ def lift_to_carry(others: list, base_z_m: float, cell) -> bool:
     object's top (`Candidate.top_z_m`) comes within CARRY_CLEARANCE_M of the carried object's bottom
     after the cell's plain lift (its base raised by lift_height_m): the carry rising on the diagonal
     from there would sweep it. A bottle held 11 cm up swept a wooden block standing 10 cm away off
-    the table so (seed 1 scene 2). Not always: the straight rise is the longer path, and over 38 of
-    seed 1's tables it cost 9 picks/hour for the same objects cleared."""
+    the table so (seed 1 scene 2). Not always: the straight rise is the longer path, and over 44 of
+    seed 1's tables it cost 8 picks/hour for the same objects cleared."""
     tallest = max((c.top_z_m for c in others), default=0.0)
     return tallest + CARRY_CLEARANCE_M > base_z_m + cell.motion.lift_height_m
 

@@ -21,6 +21,7 @@ import io
 import json
 import math
 import multiprocessing
+import os
 import signal
 import time
 from collections.abc import Callable
@@ -29,6 +30,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from gripsense.atomic import replace_file
+from gripsense.workers import init_worker
 from gripsense.errors import GripsenseError, InputError
 from gripsense.objects import OBJECTS
 from gripsense.pipeline import pick as _pick
@@ -206,12 +208,6 @@ def _rounded(value, digits: int, convert=float) -> float | None:
     return None if value is None else round(convert(float(value)), digits)
 
 
-def _ignore_sigint() -> None:
-    # Workers leave Ctrl-C to the main process, which stops them; otherwise every worker would
-    # print its own KeyboardInterrupt traceback.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def run_experiment(trials_per_object: int = 20, objects: list[str] | None = None, seed: int = 0,
                    compensation: bool = True, firmware: str = "emulator", cell: str | None = None,
                    out_dir: Path | None = None, progress: Callable[[str], None] | None = None, *,
@@ -304,7 +300,8 @@ def _run_parallel(pending: list[_TrialJob], workers: int, record: Callable[[Tria
     # repeats it), so that Ctrl-C reaches only this process.
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_ignore_sigint)
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=init_worker,
+                                   initargs=(os.getpid(),))
         futures = {pool.submit(_run_trial, job) for job in pending}
     finally:
         signal.signal(signal.SIGINT, previous)
