@@ -158,11 +158,22 @@ def test_torchrun_two_processes_train_one_model(tmp_path):
     assert record["world_size"] == 2
 
 
-def test_init_continues_from_a_checkpoint_and_refuses_another_network(trained, split):
+def test_init_continues_from_a_checkpoint_and_refuses_another_network(trained, split, tmp_path):
     _, out = trained
-    cont = train(TrainConfig(architecture="pointnet", epochs=1, lr=1e-9, init=str(out / "model.pt"), **TINY),
-                 *split, progress=lambda s: None)
-    assert np.isclose(cont.errors["mean_deg"], load_checkpoint(out / "model.pt").record["errors"]["mean_deg"], atol=0.5)
+    train(TrainConfig(architecture="pointnet", epochs=1, lr=1e-9, init=str(out / "model.pt"), **TINY),
+          *split, out_dir=tmp_path, progress=lambda s: None)
+    # the weights are the checkpoint's, an epoch at lr 1e-9 later. (Its errors are not compared: that
+    # epoch still moves the BatchNorm running statistics, which moved the held-out mean by 4 deg once
+    # the environment's packages changed, 31.8 to 27.4 deg, on the last stop's code too.)
+    start = dict(load_checkpoint(out / "model.pt").network.named_parameters())
+    cont = dict(load_checkpoint(tmp_path / "model.pt").network.named_parameters())
+    assert start.keys() == cont.keys()
+    for name, w in start.items():
+        assert torch.allclose(cont[name], w, atol=1e-5), name
+    train(TrainConfig(architecture="pointnet", epochs=1, lr=1e-9, **TINY), *split, out_dir=tmp_path / "fresh",
+          progress=lambda s: None)
+    fresh = dict(load_checkpoint(tmp_path / "fresh" / "model.pt").network.named_parameters())
+    assert any(not torch.allclose(fresh[n], w, atol=1e-5) for n, w in start.items()), "without --init: other weights"
     with pytest.raises(ConfigError, match="differs"):
         train(TrainConfig(architecture="pointnet2", epochs=1, init=str(out / "model.pt"), **TINY), *split,
               progress=lambda s: None)

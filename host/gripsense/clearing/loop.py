@@ -420,7 +420,7 @@ def _which(owner: np.ndarray, mask: np.ndarray, rig, aim=None) -> int:
     whose points lie within AIM_RADIUS_M of its approach line, where any do. A mask over two objects
     (a wooden block standing on a box of its colour) holds more of the one below, while the grasp
     takes the top one: the box was judged (untouched: "placed") and the block, carried to the place
-    area, counted as dropped outside (bench seed 1 scene 0, and most of that run's 44 "outside")."""
+    area, counted as dropped outside (bench seed 1 scene 0; 2 of that run's 50 tables)."""
     hits = owner[mask]
     if aim is not None:
         near = _near_approach(mask, *aim)
@@ -441,12 +441,12 @@ def _near_approach(mask: np.ndarray, frame, T_base_camera: np.ndarray, grasp) ->
     pts = transform_points(T_base_camera, deproject(frame.depth_m, valid, frame.intrinsics))
     a = grasp.rotation.as_matrix()[:, 2]
     d = pts - np.asarray(grasp.position_m, float)
-    off = np.linalg.norm(d - np.outer(d @ a, a), axis=1)
-    if not np.any(off <= AIM_RADIUS_M):
+    close = np.linalg.norm(d - np.outer(d @ a, a), axis=1) <= AIM_RADIUS_M
+    if not close.any():
         return None
     near = np.zeros_like(valid)
-    v, u = np.nonzero(valid)
-    near[v[off <= AIM_RADIUS_M], u[off <= AIM_RADIUS_M]] = True
+    v, u = np.nonzero(valid)                # deproject's order: the same pixels, the same order
+    near[v[close], u[close]] = True
     return near
 
 

@@ -7,6 +7,8 @@ the pick area's centre, turned off their rest by up to 10 deg, and left to settl
 steps). So they touch, lean on each other and lie as they fall. Whatever a drop pushes out of
 the pick area (a ball rolls) is dropped again; after DROP_TRIES it is taken away and the next of
 n spare objects drawn with the scene takes its place (`notes` say so, and if n still do not fit).
+A scene still short once every spare is used drops the objects taken away once more, in order
+(`_add`); a scene the first pass filled is not touched by that.
 
 The scene file (JSON, `SCENE_FORMAT`) holds the settled pose of every object and its full physical
 description, so loading it reproduces the scene exactly without simulating the fall again:
@@ -174,22 +176,18 @@ def generate_scene(n: int, seed: int, cell=None, profile: str = "realistic") -> 
     rng = np.random.default_rng([seed, 16, 1])
     kept: list[int] = []
     notes = []
-    for i, (spec, rest) in enumerate(drawn):
+    replaced: list[int] = []
+    for i in range(len(drawn)):
         if len(kept) == n:
             break
-        _drop(world, i, spec, rest, area, rng)
-        kept.append(i)
-        # a drop pushes what is already there: drop again whatever it pushed out, then give up on it
-        for _ in range(DROP_TRIES):
-            out = [k for k in kept if not _stays(world, k, drawn[k][0], area)]
-            if not out:
-                break
-            for k in out:
-                _drop(world, k, drawn[k][0], drawn[k][1], area, rng)
-        for k in [k for k in kept if not _stays(world, k, drawn[k][0], area)]:
-            notes.append(f"object {k} ({drawn[k][0].name}) would not stay in the pick area: replaced")
-            _park(world, k)
-            kept.remove(k)
+        _add(world, i, drawn, kept, replaced, area, rng, notes)
+    # A scene still short drops the objects taken away once more, in the order they were: on MuJoCo
+    # 4.1.0 one in about 30 of the benchmark's tables kept 6 or 7 of 8 (seed 0 scene 0). A scene
+    # filled by the first pass is not touched, so it stays as it was.
+    for i in list(replaced):
+        if len(kept) == n:
+            break
+        _add(world, i, drawn, kept, replaced, area, rng, notes)
     if len(kept) < n:
         notes.append(f"{n - len(kept)} of {n} objects would not stay in the pick area, even with {(SPARES_PER_OBJECT - 1) * n} spares")
     objects = []
@@ -201,6 +199,26 @@ def generate_scene(n: int, seed: int, cell=None, profile: str = "realistic") -> 
         objects.append(ClutterObject(len(objects), spec, rest, tuple(float(v) for v in T[:3, 3]),
                                      tuple(float(v) for v in q)))
     return ClutterScene(int(seed), tuple(objects), tuple(notes))
+
+
+def _add(world, i: int, drawn, kept: list[int], replaced: list[int], area, rng, notes: list[str]) -> None:
+    """Drop object i onto the pile; whatever will not stay (it, or what it pushed out) is dropped
+    again up to DROP_TRIES times, then parked and listed in `replaced`."""
+    spec, rest = drawn[i]
+    _drop(world, i, spec, rest, area, rng)
+    kept.append(i)
+    # a drop pushes what is already there: drop again whatever it pushed out, then give up on it
+    for _ in range(DROP_TRIES):
+        out = [k for k in kept if not _stays(world, k, drawn[k][0], area)]
+        if not out:
+            break
+        for k in out:
+            _drop(world, k, drawn[k][0], drawn[k][1], area, rng)
+    for k in [k for k in kept if not _stays(world, k, drawn[k][0], area)]:
+        notes.append(f"object {k} ({drawn[k][0].name}) would not stay in the pick area: replaced")
+        _park(world, k)
+        kept.remove(k)
+        replaced.append(k)
 
 
 def _parking_world(specs: list[ObjectSpec]):
