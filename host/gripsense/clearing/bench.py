@@ -31,6 +31,7 @@ from gripsense.clearing.scene import check_count, generate_scene
 from gripsense.clearing.timing import STAGES, format_stages
 from gripsense.config.cell import load_cell
 from gripsense.errors import InputError
+from gripsense.workers import init_worker
 
 CONDITIONS = {
     "full": {"mode": "both", "compensation": True},
@@ -108,7 +109,6 @@ def _results(tasks: list, jobs: int):
         return
     import multiprocessing
     # spawn: a fresh interpreter per worker (nothing of MuJoCo or the board emulator forked from here)
-    from gripsense.workers import init_worker
     pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(tasks)), initializer=init_worker,
                                                      initargs=(os.getpid(),))
     try:

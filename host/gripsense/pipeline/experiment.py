@@ -30,13 +30,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from gripsense.atomic import replace_file
-from gripsense.workers import init_worker
 from gripsense.errors import GripsenseError, InputError
 from gripsense.objects import OBJECTS
 from gripsense.pipeline import pick as _pick
 from gripsense.pipeline.pick import PickOptions, run_pick
 from gripsense.pipeline.scenario import is_family
 from gripsense.progress import ProgressBar
+from gripsense.workers import init_worker
 
 PAPER_SUCCESS_RATE = 0.92
 DEFAULT_PROFILE = "realistic"
