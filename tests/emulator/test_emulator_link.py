@@ -164,6 +164,19 @@ def test_realtime_clock_runs_without_stepping():
             link.port.advance(0.1)
 
 
+def test_a_realtime_clock_that_falls_behind_still_answers_the_host():
+    """speed=1000 asks more board time than any machine steps: the clock runs flat out, behind, and
+    the host's requests and reads must still get the board between its chunks (before, the clock
+    re-took the board's lock at once and heartbeats were sent again and again, some unanswered in 4 tries)."""
+    with GripperLink.open("emu://?object=box&time=realtime&speed=1000") as link:
+        start = link.port.board.t
+        for _ in range(50):
+            link.heartbeat()
+        link.messages.get(timeout=5)
+        assert link.port.board.t > start
+        assert (link.stats.retransmitted, link.stats.timeouts) == (0, 0)
+
+
 @pytest.mark.parametrize("restock", [0, 1])
 def test_restock_puts_a_fresh_object_between_the_jaws_after_a_release(restock):
     """emu://...&restock=1 (the bench stand-in of a clearing run): the close after a release finds

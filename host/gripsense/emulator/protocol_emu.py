@@ -36,6 +36,8 @@ from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 from gripsense.emulator.board import BoardOptions, EmulatedBoard
 from gripsense.errors import InputError
 
+REALTIME_YIELD_S = 0.001   # the real-time clock's pause between chunks of board time, lock released
+
 OPTIONS = ("object", "seed", "mu", "mass", "present", "ideal", "pressure", "autolift", "restock", "eeprom", "time",
            "speed")
 USAGE = ("emu://?object=NAME&seed=N&mu=F&mass=KG&present=0|1&ideal=0|1&pressure=0|1&autolift=0|1&restock=0|1"
@@ -134,8 +136,10 @@ class Serial(SerialBase):
             if due > done:
                 self.board.step(min(due - done, 50))
                 done += min(due - done, 50)
-            else:
-                self._stop.wait(0.002)
+            # Sleep between chunks even when behind: a clock slower than `speed` (a busy machine, a
+            # high factor) re-took the board's lock at once and starved the host's reader and
+            # writer, so requests timed out on a board that was running.
+            self._stop.wait(REALTIME_YIELD_S if due > done else 0.002)
 
     # -- the emulator's clock (stepped mode) ----------------------------------------------------
 
