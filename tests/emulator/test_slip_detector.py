@@ -61,6 +61,10 @@ def test_uniform_scaling_keeps_r_at_one(x, percent):
     y = [min(65535, v * percent // 100) for v in x]
     if max(x) * percent // 100 > 65535 or len(set(y)) == 1:
         return
+    # integer counts: flooring moves each value up to 1 count, no longer a uniform scaling where
+    # that is a large part of the spread ([0]*6 + [1, 7] at 15 % gives [0]*7 + [1], r = 0.99)
+    if max(y) - min(y) < 100:
+        return
     assert pearson_q15(u, y) > 32768 * 0.995
 
 
