@@ -131,6 +131,7 @@ class GripperConfig:
     port: str
     max_grip_force_n: float = 20.0              # summed over the eight FSRs (firmware max_grip_force_mn)
     open_container_max_force_n: float = 4.5     # the same limit for thin-walled open containers (cups)
+    first_grip_threshold_n: float = 0.4         # the first close stops at a sensor this high (not containers)
     open_width_m: float = 0.100                 # full opening, pad to pad
     jaw_clearance_m: float = 0.005              # each jaw passes the object by this much
     compensation_holdoff_s: float = 1.5         # slip decisions ignored after a compensation (the board's
@@ -396,6 +397,7 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
     gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"),
                             max_grip_force_n=s.number("max_grip_force_n", 0.5, 80.0),
                             open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0),
+                            first_grip_threshold_n=s.number("first_grip_threshold_n", 0.05, 5.0),
                             open_width_m=s.number("open_width_m", 0.01, 0.5, lo_open=True),
                             jaw_clearance_m=s.number("jaw_clearance_m", 0.0, 0.05),
                             compensation_holdoff_s=s.number("compensation_holdoff_s", 0.0, 10.0))
@@ -421,6 +423,19 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
                                   slip_threshold=s.number("slip_threshold", 0.0, 1.0, lo_open=True),
                                   suction_diameter_m=s.number("suction_diameter_m", 0.0, 0.2, lo_open=True),
                                   suction_safety_factor=s.number("suction_safety_factor", 1.0, 10.0))
+    # the board takes contact_threshold_mn in [50, 5000] and below its force limit (firmware README)
+    if not 0.05 <= thresholds.contact_threshold_n <= 5.0:
+        raise ConfigError(f"{s.where('contact_threshold_n')}: {thresholds.contact_threshold_n} N is outside the "
+                          "gripper board's 0.05-5 N; set it in that range (paper: 0.4)")
+    limit_n = min(gripper.max_grip_force_n, gripper.open_container_max_force_n)
+    if thresholds.contact_threshold_n >= limit_n:
+        raise ConfigError(f"{s.where('contact_threshold_n')}: {thresholds.contact_threshold_n} N must be below the "
+                          f"gripper's force limits ({limit_n} N); lower it or raise [gripper] max_grip_force_n")
+    g = sec("gripper")
+    if not thresholds.contact_threshold_n <= gripper.first_grip_threshold_n < gripper.max_grip_force_n:
+        raise ConfigError(f"{g.where('first_grip_threshold_n')}: {gripper.first_grip_threshold_n} N must lie from "
+                          f"[thresholds] contact_threshold_n ({thresholds.contact_threshold_n} N) up to below "
+                          f"max_grip_force_n ({gripper.max_grip_force_n} N); set it in that range")
 
     return CellConfig(arm=arm, tools=tools, workspace=workspace, pick_area=pick_area, place=place, motion=motion,
                       vacuum=vacuum, camera=camera, gripper=gripper, calibration=calibration,

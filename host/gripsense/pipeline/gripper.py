@@ -77,6 +77,14 @@ PREOPEN_CLEARANCE_M = 0.008
 
 
 CLOSE_MARGIN_S = 1.0           # a close's travel time plus this, before no event at all is a board fault
+# A firm first grip (`firm_close`) stops at a higher contact threshold than the paper's; where the
+# servo stalls before any one sensor reaches it (a wide face spreads the squeeze over four
+# sensors), the board would close on with no contact and no limit until the host calls it a fault
+# (2 of seed 1's first 9 clearing tables ended so at 3 N). Once a sensor has read the paper's
+# threshold this long, the host lowers the board's threshold to it, and the board declares contact
+# on its next sample: the grip is then the stall's, the firmest this servo gives. From a touch to a
+# 3 N grip the servo closes about 5 degrees, 0.17 s at 30 deg/s.
+FIRM_WAIT_S = 0.5
 
 
 def jaw_opening_m(width_m: float, jaw) -> float:
@@ -129,6 +137,8 @@ class GripperSession:
         self.correlation_window = link.config_get("correlation_window")
         self.contact_threshold_n = link.config_get("contact_threshold_mn") / 1000.0
         self.regrips = 0                  # re-grips of this pick (MAX_REGRIPS)
+        self._firm_mn: int | None = None  # the firm first grip's threshold (`firm_close`), None: the paper's
+        self.firm_fallbacks = 0           # closes that fell back from the firm threshold to the paper's
         self.phase = "during the pick"    # for the reasons: "while carrying" once the jaws or the cup hold it
         self._alarm: dict | None = None   # the first BOARD_ALARMS event of this pick
         self._resets_at_start = link.board_resets
@@ -246,6 +256,12 @@ class GripperSession:
         travel_cdeg = max(0, get("max_servo_angle_cdeg") - get("open_angle_cdeg"))
         return travel_cdeg / get("closing_speed_cdeg_per_s") + CLOSE_MARGIN_S
 
+    def firm_close(self, threshold_mn: int) -> None:
+        """Let the closes of this pick stop at `threshold_mn` on one sensor, falling back to the
+        paper's contact threshold (`contact_threshold_n`) FIRM_WAIT_S after a sensor first read it."""
+        self._firm_mn = int(threshold_mn)
+        self.link.config_set("contact_threshold_mn", self._firm_mn)
+
     def close_until_contact(self, timeout_s: float | None = None, settle_s: float = 0.3,
                             max_regrips: int | None = None, recentre=None) -> bool:
         """Stage 1: close until the board reports contact, then let the grip settle; open and
@@ -271,6 +287,12 @@ class GripperSession:
                 recentre(side, angle)
         return True
 
+    def _peak_since(self, since: int) -> float:
+        """The highest single sensor force (N) in the telemetry since sample `since`; 0 for none."""
+        with self._lock:
+            recent = [s for _, s in self.samples[since:]]
+        return max((max(s.forces_n) for s in recent), default=0.0)
+
     def _loaded_side(self, since: int) -> tuple[int, float]:
         """(+1 where the left jaw's peak since sample `since` (the close's start) beats the right's, else -1;
         the servo angle of the latest telemetry). Peaks, not the latest sample: the one pad's force
@@ -290,7 +312,11 @@ class GripperSession:
         return min(sum(forces[LEFT_JAW]), sum(forces[RIGHT_JAW])) >= self.contact_threshold_n
 
     def _close_once(self, timeout_s: float, settle_s: float) -> bool:
-        seen = len(self.events)
+        seen, started = len(self.events), self.sample_count()
+        paper_mn = round(self.contact_threshold_n * 1000)
+        if self._firm_mn is not None and self._firm_mn > paper_mn:
+            self.link.config_set("contact_threshold_mn", self._firm_mn)   # a re-grip's close is firm again
+        touched = None                   # when a sensor first read the paper's threshold in this close
         self.link.grip_close()
         t_end = self.clock.now() + timeout_s
         while self.clock.now() < t_end:
@@ -302,6 +328,13 @@ class GripperSession:
                 return True
             if "limit_reached" in new and self.state() == "open":
                 return False   # closed to the angle limit without touching anything
+            if self._firm_mn is not None and self._firm_mn > paper_mn:
+                if touched is None and self._peak_since(started) >= self.contact_threshold_n:
+                    touched = self.clock.now()
+                elif touched is not None and self.clock.now() - touched >= FIRM_WAIT_S:
+                    self.link.config_set("contact_threshold_mn", paper_mn)
+                    self.firm_fallbacks += 1
+                    touched = math.inf   # once per close
         raise HardwareError(f"the gripper board reported neither contact nor a limit within {timeout_s:g} s "
                             "of grip_close: check the servo supply and the FSR wiring")
 

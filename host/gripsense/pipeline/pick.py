@@ -319,10 +319,17 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
         session.disable_compensation()
     rig.link.config_set("holdoff_after_compensation_ms", round(cell.gripper.compensation_holdoff_s * 1000))
     if p.tool == "parallel":
-        from gripsense.pipeline.grip_limits import max_grip_force_mn
+        from gripsense.pipeline.grip_limits import contact_threshold_mn, max_grip_force_mn
         limit_mn, open_container = max_grip_force_mn(p.cloud, cell.gripper)
+        first_mn = contact_threshold_mn(open_container, cell)
+        # the board refuses a contact threshold at or above its force limit (the last pick's first
+        # grip may stand above a cup's): the cell's contact threshold, the limit, then the first grip's
+        rig.link.config_set("contact_threshold_mn", round(cell.thresholds.contact_threshold_n * 1000))
         rig.link.config_set("max_grip_force_mn", limit_mn)
+        session.contact_threshold_n = cell.thresholds.contact_threshold_n   # a jaw counts as loaded from there
+        session.firm_close(first_mn)
         result.grasp_pose["max_grip_force_n"] = limit_mn / 1000.0
+        result.grasp_pose["contact_threshold_n"] = first_mn / 1000.0
         if open_container:
             progress(f"grip: looks like an open container, force limit {limit_mn / 1000:.1f} N")
     miss = rig.prepare_grasp(p.tool, p.grasp)
@@ -345,6 +352,7 @@ def _execute(rig, cell, p: Perception, opts, result: PickResult, progress, objec
             session.wait_open()           # the jaws narrowed while the arm came down: there by now
         ok = session.close_until_contact(recentre=recentre)
         result.regrips = session.regrips
+        result.grasp_pose["first_grip_fallbacks"] = session.firm_fallbacks
         hold(ok)
         progress("grasp: contact, holding" if ok else "grasp: closed without contact")
         return ok
