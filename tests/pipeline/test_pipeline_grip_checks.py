@@ -76,3 +76,35 @@ def test_a_centred_bottle_loads_both_jaws_and_needs_no_regrip():
         assert session.regrips == 0
         assert session.both_jaws_loaded()
         session.close()
+
+
+def _firm_close(link, threshold_mn: int, limit_mn: int) -> tuple[GripperSession, bool]:
+    session = GripperSession(link, _stepped(link))
+    link.config_set("max_grip_force_mn", limit_mn)
+    session.firm_close(threshold_mn)
+    return session, session.close_until_contact()
+
+
+def test_a_firm_close_whose_summed_force_reaches_the_limit_first_holds_there():
+    # CLOSING (b): the eight sensors' sum reached max_grip_force_mn before one read the threshold;
+    # the board holds. The host waited for a contact event that never came and called it a fault
+    # (seed 1's clearing table 4: a drawn box, eight sensors at 2.6 N, 20.6 N summed)
+    with GripperLink.open("emu://?object=box&seed=3&autolift=0") as link:
+        session, held = _firm_close(link, 1900, 2000)
+        kinds = session.kinds()
+        assert held and "contact" not in kinds and "limit_reached" in kinds
+        assert session.state() == "holding" and session.firm_fallbacks == 0
+        session.close()
+
+
+def test_a_firm_close_the_servo_cannot_reach_falls_back_to_the_contact_threshold():
+    # the emulator's cup yields: no sensor passes 2.3 N, and without the fallback the board closes
+    # on with neither contact nor a limit (the pick never asks a cup for a firm grip; the session
+    # is tested on what it is given)
+    with GripperLink.open("emu://?object=paper_cup&seed=3&autolift=0") as link:
+        session, held = _firm_close(link, 4900, 80000)
+        assert held and session.firm_fallbacks == 1
+        contact = next(e for e in session.events if e["kind"] == "contact")
+        assert 400 <= contact["value"] < 4900
+        assert link.config_get("contact_threshold_mn") == 400
+        session.close()

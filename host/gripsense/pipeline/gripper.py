@@ -287,6 +287,12 @@ class GripperSession:
                 recentre(side, angle)
         return True
 
+    def _force_limited(self, since: int) -> bool:
+        """Did the board report the summed force at max_grip_force_mn since event `since`?"""
+        with self._lock:
+            return any(e["kind"] == "limit_reached" and e["detail"] == int(g.Limit.MAX_GRIP_FORCE)
+                       for e in self.events[since:])
+
     def _peak_since(self, since: int) -> float:
         """The highest single sensor force (N) in the telemetry since sample `since`; 0 for none."""
         with self._lock:
@@ -323,7 +329,10 @@ class GripperSession:
             self.clock.wait(0.01)
             self.check_board()
             new = self.kinds(seen)
-            if "contact" in new:
+            # the summed force at its limit before one sensor read the threshold (a firm first grip on
+            # a face that loads all eight) ends the close too: the board holds there (BEHAVIOUR.md
+            # section 4, CLOSING (b)); a drawn box's eight sensors at 2.6 N each, 20.6 N summed
+            if "contact" in new or self._force_limited(seen):
                 self.clock.wait(settle_s)
                 return True
             if "limit_reached" in new and self.state() == "open":
