@@ -79,8 +79,8 @@ PREOPEN_CLEARANCE_M = 0.008
 CLOSE_MARGIN_S = 1.0           # a close's travel time plus this, before no event at all is a board fault
 # A firm first grip (`firm_close`) stops at a higher contact threshold than the paper's; where the
 # servo stalls before any one sensor reaches it (a wide face spreads the squeeze over four
-# sensors), the board would close on with no contact and no limit until the host calls it a fault
-# (2 of seed 1's first 9 clearing tables ended so at 3 N). Once a sensor has read the paper's
+# sensors: a lone wooden block's firmest sensor stood at 2.7 N under 3 N), the board would close on
+# with no contact and no limit until the host calls it a fault. Once a sensor has read the paper's
 # threshold this long, the host lowers the board's threshold to it, and the board declares contact
 # on its next sample: the grip is then the stall's, the firmest this servo gives. From a touch to a
 # 3 N grip the servo closes about 5 degrees, 0.17 s at 30 deg/s.
@@ -331,7 +331,8 @@ class GripperSession:
             new = self.kinds(seen)
             # the summed force at its limit before one sensor read the threshold (a firm first grip on
             # a face that loads all eight) ends the close too: the board holds there (BEHAVIOUR.md
-            # section 4, CLOSING (b)); a drawn box's eight sensors at 2.6 N each, 20.6 N summed
+            # section 4, CLOSING (b)). Taken for a fault, it ended seed 1's clearing tables 4 and 5
+            # at their first attempt (a drawn box: eight sensors at 2.6 N each, 20.6 N summed)
             if "contact" in new or self._force_limited(seen):
                 self.clock.wait(settle_s)
                 return True
