@@ -20,10 +20,12 @@ def resting(k, name, x, y, yaw=0.0, rest="upright", spec=None):
     return ClutterObject(k, spec, rest, tuple(T[:3, 3]), tuple(q))
 
 
-def clearing_cell_with_holdoff(tmp_path, holdoff_s: float) -> Path:
-    """The packaged clearing cell with `[gripper] compensation_holdoff_s` set to `holdoff_s`, written under tmp_path."""
+def clearing_cell_with_holdoff(tmp_path, holdoff_s: float, first_grip_n: float = 3.0) -> Path:
+    """The packaged clearing cell with `[gripper] compensation_holdoff_s` set to `holdoff_s` (and
+    `first_grip_threshold_n` to `first_grip_n`), written under tmp_path."""
     text = Path(clearing_cell_path()).read_text()
-    assert "compensation_holdoff_s = 0.3" in text
+    assert "compensation_holdoff_s = 0.3" in text and "first_grip_threshold_n = 3.0" in text
     path = tmp_path / "cell.toml"
-    path.write_text(text.replace("compensation_holdoff_s = 0.3", f"compensation_holdoff_s = {holdoff_s}"))
+    path.write_text(text.replace("compensation_holdoff_s = 0.3", f"compensation_holdoff_s = {holdoff_s}")
+                    .replace("first_grip_threshold_n = 3.0", f"first_grip_threshold_n = {first_grip_n}"))
     return path

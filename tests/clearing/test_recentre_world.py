@@ -1,5 +1,10 @@
-"""The MuJoCo world: a jaw grasp off-centre by a perception error holds the object by one pad; the re-grip moves the open jaws over it."""
+"""The MuJoCo world: a jaw grasp off-centre by a perception error holds the object by one pad; the re-grip moves the open jaws over it.
 
+The one-pad grip comes from the paper's first grip (the close stops at the first sensor at 0.4 N),
+so these trials run the clearing cell with `first_grip_threshold_n = 0.4`; its own 3 N close goes on
+until the second pad bears on the block too, and needs no re-grip (the last test)."""
+
+import json
 from dataclasses import replace
 
 import pytest
@@ -33,7 +38,8 @@ def _clear_off_centre(tmp_path, monkeypatch, cell=None):
 
 
 def test_an_off_centre_grasp_is_gripped_again_over_the_object_and_held(tmp_path, monkeypatch):
-    result, log = _clear_off_centre(tmp_path, monkeypatch)
+    (tmp_path / "run").mkdir()
+    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, clearing_cell_with_holdoff(tmp_path, 0.3, 0.4))
     assert "one jaw loaded; moving the open jaws" in log
     assert result.successes == 1, result.attempt_list[0].failure_reason
 
@@ -45,6 +51,14 @@ def test_without_the_move_the_same_grasp_holds_the_block_by_one_pad(tmp_path, mo
     compensations during the lift hold even the one-pad grip (`test_holdoff_lift.py`)."""
     monkeypatch.setattr(pick, "_recentre", lambda rig, cell, p, progress: None)
     (tmp_path / "run").mkdir()
-    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, clearing_cell_with_holdoff(tmp_path, holdoff_s))
+    result, log = _clear_off_centre(tmp_path / "run", monkeypatch, clearing_cell_with_holdoff(tmp_path, holdoff_s, 0.4))
     assert "one jaw loaded" not in log
     assert result.successes == (1 if holdoff_s == 0.3 else 0), result.attempt_list[0].failure_reason
+
+
+def test_the_firm_first_grip_loads_both_pads_of_the_off_centre_grasp_without_a_re_grip(tmp_path, monkeypatch):
+    result, log = _clear_off_centre(tmp_path, monkeypatch)
+    report = json.loads((tmp_path / "attempt-01" / "report.json").read_text())
+    assert "one jaw loaded" not in log and report["regrips"] == 0
+    assert report["grasp_pose"]["contact_threshold_n"] == 3.0
+    assert result.successes == 1, result.attempt_list[0].failure_reason
