@@ -423,7 +423,7 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
                                   slip_threshold=s.number("slip_threshold", 0.0, 1.0, lo_open=True),
                                   suction_diameter_m=s.number("suction_diameter_m", 0.0, 0.2, lo_open=True),
                                   suction_safety_factor=s.number("suction_safety_factor", 1.0, 10.0))
-    # the board takes contact_threshold_mn in [50, 5000] and below its force limit (firmware README)
+    # the board takes contact_threshold_mn in [50, 5000] and below its force limit (protocol/MESSAGES.md)
     if not 0.05 <= thresholds.contact_threshold_n <= 5.0:
         raise ConfigError(f"{s.where('contact_threshold_n')}: {thresholds.contact_threshold_n} N is outside the "
                           "gripper board's 0.05-5 N; set it in that range (paper: 0.4)")
