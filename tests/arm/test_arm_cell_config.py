@@ -44,7 +44,7 @@ def test_partial_file_takes_defaults_and_resolves_calibration_paths(tmp_path):
     ('[place]\nmore_positions_m = [0.2, -0.2, 0.0]\n', r"\[place\] more_positions_m: expected a list of \[x, y, z\] positions"),
     ('[place]\nmore_positions_m = [[0.2, -0.9, 0.0]]\n', r"\[place\] more_positions_m: .* is outside the workspace box"),
     ('[arm\n', r"not valid TOML"),
-    ('[thresholds]\ncontact_threshold_n = 6.0\n', r"\[thresholds\] contact_threshold_n: 6.0 N is outside the gripper board's 0.05-5 N"),
+    ('[thresholds]\ncontact_threshold_n = 6.0\n', r"\[thresholds\] contact_threshold_n: 6.0 is out of range; allowed >= 0.05 and <= 5.0"),
     ('[gripper]\nopen_container_max_force_n = 0.8\n[thresholds]\ncontact_threshold_n = 1.0\n',
      r"contact_threshold_n: 1.0 N must be below the gripper's force limits \(0.8 N\)"),
     ('[gripper]\nfirst_grip_threshold_n = 0.2\n', r"\[gripper\] first_grip_threshold_n: 0.2 N must lie from \[thresholds\] contact_threshold_n"),

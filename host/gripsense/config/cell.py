@@ -393,7 +393,7 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
 
     camera = _camera(sec("camera"), defaults["camera"], base_dir or Path.cwd())
 
-    s = sec("gripper")
+    s = gripper_sec = sec("gripper")
     gripper = GripperConfig(driver=s.text("driver", ("emulator", "serial")), port=s.text("port"),
                             max_grip_force_n=s.number("max_grip_force_n", 0.5, 80.0),
                             open_container_max_force_n=s.number("open_container_max_force_n", 0.5, 80.0),
@@ -419,21 +419,17 @@ def parse_cell(data: dict, source: str = "<cell>", base_dir: Path | None = None)
     calibration = CalibrationFiles(**paths)
 
     s = sec("thresholds")
-    thresholds = ThresholdsConfig(contact_threshold_n=s.number("contact_threshold_n", 0.0, 20.0, lo_open=True),
+    # the board takes contact_threshold_mn in [50, 5000] and below its force limit (protocol/MESSAGES.md)
+    thresholds = ThresholdsConfig(contact_threshold_n=s.number("contact_threshold_n", 0.05, 5.0),
                                   slip_threshold=s.number("slip_threshold", 0.0, 1.0, lo_open=True),
                                   suction_diameter_m=s.number("suction_diameter_m", 0.0, 0.2, lo_open=True),
                                   suction_safety_factor=s.number("suction_safety_factor", 1.0, 10.0))
-    # the board takes contact_threshold_mn in [50, 5000] and below its force limit (protocol/MESSAGES.md)
-    if not 0.05 <= thresholds.contact_threshold_n <= 5.0:
-        raise ConfigError(f"{s.where('contact_threshold_n')}: {thresholds.contact_threshold_n} N is outside the "
-                          "gripper board's 0.05-5 N; set it in that range (paper: 0.4)")
     limit_n = min(gripper.max_grip_force_n, gripper.open_container_max_force_n)
     if thresholds.contact_threshold_n >= limit_n:
         raise ConfigError(f"{s.where('contact_threshold_n')}: {thresholds.contact_threshold_n} N must be below the "
                           f"gripper's force limits ({limit_n} N); lower it or raise [gripper] max_grip_force_n")
-    g = sec("gripper")
     if not thresholds.contact_threshold_n <= gripper.first_grip_threshold_n < gripper.max_grip_force_n:
-        raise ConfigError(f"{g.where('first_grip_threshold_n')}: {gripper.first_grip_threshold_n} N must lie from "
+        raise ConfigError(f"{gripper_sec.where('first_grip_threshold_n')}: {gripper.first_grip_threshold_n} N must lie from "
                           f"[thresholds] contact_threshold_n ({thresholds.contact_threshold_n} N) up to below "
                           f"max_grip_force_n ({gripper.max_grip_force_n} N); set it in that range")
 

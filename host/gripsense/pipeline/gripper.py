@@ -320,7 +320,8 @@ class GripperSession:
     def _close_once(self, timeout_s: float, settle_s: float) -> bool:
         seen, started = len(self.events), self.sample_count()
         paper_mn = round(self.contact_threshold_n * 1000)
-        if self._firm_mn is not None and self._firm_mn > paper_mn:
+        firm = self._firm_mn is not None and self._firm_mn > paper_mn
+        if firm:
             self.link.config_set("contact_threshold_mn", self._firm_mn)   # a re-grip's close is firm again
         touched = None                   # when a sensor first read the paper's threshold in this close
         self.link.grip_close()
@@ -338,13 +339,13 @@ class GripperSession:
                 return True
             if "limit_reached" in new and self.state() == "open":
                 return False   # closed to the angle limit without touching anything
-            if self._firm_mn is not None and self._firm_mn > paper_mn:
+            if firm:
                 if touched is None and self._peak_since(started) >= self.contact_threshold_n:
                     touched = self.clock.now()
                 elif touched is not None and self.clock.now() - touched >= FIRM_WAIT_S:
                     self.link.config_set("contact_threshold_mn", paper_mn)
                     self.firm_fallbacks += 1
-                    touched = math.inf   # once per close
+                    firm = False         # once per close
         raise HardwareError(f"the gripper board reported neither contact nor a limit within {timeout_s:g} s "
                             "of grip_close: check the servo supply and the FSR wiring")
 
